@@ -1,0 +1,266 @@
+"""The car as data: frozen dataclasses in SI units.
+
+Conventions (``docs/conventions.md``): pitch-plane half car, per-axle values in the equations,
+z up, pitch positive nose-up, CG a behind the front axle and b ahead of the rear axle.
+Travel is measured from the static state at rest, compression positive.
+
+A car is never mutated: a setup change is ``dataclasses.replace(...)`` (see
+:func:`aeroride.core.car.replace_path`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+GRAVITY = 9.80665  # [m/s^2] standard gravity (ISO 80000-3)
+
+
+@dataclass(frozen=True)
+class BumpStop:
+    """Bump-stop force against its own compression, a lookup table.
+
+    The table starts at contact (travel 0, force 0) and is monotone; between points it is
+    interpolated by a monotone cubic (PCHIP) so the tangent rate is defined everywhere, and
+    beyond the last point it is extended with the last tangent rate.
+    """
+
+    travel: tuple[float, ...]  # [m] bump-stop compression from contact, starting at 0
+    force: tuple[float, ...]  # [N] bump-stop force at each travel, starting at 0
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.travel, dtype=float)
+        f = np.asarray(self.force, dtype=float)
+        if t.ndim != 1 or t.shape != f.shape or t.size < 2:
+            raise ValueError("bump stop: travel and force need the same length, at least 2")
+        if t[0] != 0.0 or f[0] != 0.0:
+            raise ValueError("bump stop: the table must start at travel 0, force 0")
+        if np.any(np.diff(t) <= 0):
+            raise ValueError("bump stop: travel must increase strictly")
+        if np.any(np.diff(f) < 0):
+            raise ValueError("bump stop: force must not decrease with travel")
+
+
+@dataclass(frozen=True)
+class SpringElement:
+    """A coil spring with an optional bump stop, acting on the axle through a motion ratio.
+
+    Spring travel x = motion_ratio * wheel travel s; wheel force = motion_ratio * spring force
+    (virtual work), so the wheel rate is motion_ratio**2 * rate (MODEL.md section 2, seed eq. 17).
+    Corner springs have count 2 (both sides of the axle); a heave (third) element has count 1 and
+    its travel is the axle's heave travel.
+    """
+
+    rate: float  # [N/m] at the spring, per element
+    motion_ratio: float  # [-] spring travel / wheel travel
+    bump_stop_gap: float = 0.0  # [m] spring travel from static to bump-stop contact
+    bump_stop: BumpStop | None = None  # force vs compression from contact, per element
+    count: int = 2  # number of such elements on the axle
+    damper_rate: float = 0.0  # [N*s/m] at the damper, per element (same motion ratio)
+
+    @property
+    def wheel_rate(self) -> float:
+        """Linear wheel rate of all elements of this kind on the axle [N/m]."""
+        return self.count * self.motion_ratio**2 * self.rate
+
+    @property
+    def wheel_damping(self) -> float:
+        """Wheel damping of all elements of this kind on the axle [N*s/m]."""
+        return self.count * self.motion_ratio**2 * self.damper_rate
+
+    @property
+    def wheel_gap(self) -> float:
+        """Wheel travel from static to bump-stop contact [m] (inf without a bump stop)."""
+        if self.bump_stop is None:
+            return float("inf")
+        return self.bump_stop_gap / self.motion_ratio
+
+
+@dataclass(frozen=True)
+class Axle:
+    """One axle of the half car: two corners summed, plus an optional heave element."""
+
+    unsprung_mass: float  # [kg] per axle (both corners)
+    tyre_rate: float  # [N/m] per axle (both tyres), vertical
+    static_ride_height: float  # [m] ride height at the axle, at rest
+    springs: tuple[SpringElement, ...]  # corner springs (count 2) and heave element (count 1)
+    tyre_damping: float = 0.0  # [N*s/m] per axle (both tyres)
+
+    @property
+    def wheel_rate(self) -> float:
+        """Linear wheel rate of the axle, springs only, bump stops open [N/m]."""
+        return sum(e.wheel_rate for e in self.springs)
+
+    @property
+    def damping(self) -> float:
+        """Suspension damping of the axle at the wheel [N*s/m]."""
+        return sum(e.wheel_damping for e in self.springs)
+
+    @property
+    def ride_rate(self) -> float:
+        """Series rate of suspension (bump stops open) and tyre [N/m]."""
+        return self.wheel_rate * self.tyre_rate / (self.wheel_rate + self.tyre_rate)
+
+
+@dataclass(frozen=True)
+class Polynomial2:
+    """Second-order polynomial of the ride-height deviations (seed eqs. 8-9).
+
+    ``C = c0 + f*dhf + r*dhr + ff*dhf**2 + rr*dhr**2 + fr*dhf*dhr`` with dh = h - h_ref in metres.
+    """
+
+    c0: float = 0.0  # [-]
+    f: float = 0.0  # [1/m]
+    r: float = 0.0  # [1/m]
+    ff: float = 0.0  # [1/m^2]
+    rr: float = 0.0  # [1/m^2]
+    fr: float = 0.0  # [1/m^2]
+
+    def value(self, dhf, dhr):
+        """Coefficient at the deviations dhf, dhr [m] (arrays broadcast)."""
+        return (
+            self.c0
+            + self.f * dhf
+            + self.r * dhr
+            + self.ff * dhf**2
+            + self.rr * dhr**2
+            + self.fr * dhf * dhr
+        )
+
+    def gradient(self, dhf, dhr):
+        """Derivatives (dC/dhf, dC/dhr) [1/m] at the deviations."""
+        return (
+            self.f + 2.0 * self.ff * dhf + self.fr * dhr,
+            self.r + 2.0 * self.rr * dhr + self.fr * dhf,
+        )
+
+    def hessian(self):
+        """Second derivatives (d2C/dhf2, d2C/dhr2, d2C/dhf dhr) [1/m^2]."""
+        return 2.0 * self.ff, 2.0 * self.rr, self.fr
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.c0, self.f, self.r, self.ff, self.rr, self.fr])
+
+
+@dataclass(frozen=True)
+class Aero:
+    """Aeromap: downforce coefficient and its front share (or pitch moment) vs ride heights.
+
+    Exactly one of ``balance`` and ``pitch_moment`` is given. ``pitch_moment`` is Cm about the
+    ground point under the front axle, positive nose-up, M = q*S*L*Cm (seed eq. 9); then the rear
+    axle carries CzR = Cm and the front CzF = Cz - Cm (MODEL.md section 2).
+    """
+
+    reference_area: float  # [m^2]
+    air_density: float  # [kg/m^3]
+    ride_height_reference_front: float  # [m] front ride height of the map's reference point
+    ride_height_reference_rear: float  # [m] rear ride height of the map's reference point
+    downforce: Polynomial2  # Cz [-], positive down
+    balance: Polynomial2 | None = None  # front share of downforce [-]
+    pitch_moment: Polynomial2 | None = None  # Cm [-], positive nose-up, about front ground point
+    induced_lever: float | None = None  # [m] l_q of the induced angle (seed eq. 15); None = L
+    drag: Polynomial2 | None = None  # Cx [-], reported only
+
+    def __post_init__(self) -> None:
+        if (self.balance is None) == (self.pitch_moment is None):
+            raise ValueError("aero: give exactly one of balance and pitch_moment")
+
+    def axle_coefficients(self, hf, hr):
+        """Axle downforce coefficients and their ride-height derivatives.
+
+        Returns
+        -------
+        czf, czr : arrays
+            Front and rear downforce coefficients [-].
+        dczf, dczr : tuple of arrays
+            (d/dhf, d/dhr) of czf and of czr [1/m].
+        """
+        dhf = hf - self.ride_height_reference_front
+        dhr = hr - self.ride_height_reference_rear
+        cz = self.downforce.value(dhf, dhr)
+        cz_f, cz_r = self.downforce.gradient(dhf, dhr)
+        if self.balance is not None:
+            bal = self.balance.value(dhf, dhr)
+            bal_f, bal_r = self.balance.gradient(dhf, dhr)
+            czf = bal * cz
+            dczf = (bal_f * cz + bal * cz_f, bal_r * cz + bal * cz_r)
+        else:
+            cm = self.pitch_moment.value(dhf, dhr)
+            cm_f, cm_r = self.pitch_moment.gradient(dhf, dhr)
+            czf = cz - cm
+            dczf = (cz_f - cm_f, cz_r - cm_r)
+        czr = cz - czf
+        dczr = (cz_f - dczf[0], cz_r - dczf[1])
+        return czf, czr, dczf, dczr
+
+
+@dataclass(frozen=True)
+class Car:
+    """A high-downforce car in the pitch plane, SI units throughout."""
+
+    name: str
+    sprung_mass: float  # [kg]
+    pitch_inertia: float  # [kg*m^2] of the sprung mass about its CG
+    wheelbase: float  # [m] L
+    cg_to_front_axle: float  # [m] a, CG behind the front axle
+    front: Axle
+    rear: Axle
+    aero: Aero
+    ground_clearance: float = 0.0  # [m] ride height at which the plank/skids touch the road
+    gravity: float = GRAVITY  # [m/s^2]
+    description: str = ""
+    meta: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
+
+    @property
+    def a(self) -> float:
+        """CG to front axle [m]."""
+        return self.cg_to_front_axle
+
+    @property
+    def b(self) -> float:
+        """CG to rear axle [m]."""
+        return self.wheelbase - self.cg_to_front_axle
+
+    @property
+    def total_mass(self) -> float:
+        """Sprung plus unsprung mass [kg]."""
+        return self.sprung_mass + self.front.unsprung_mass + self.rear.unsprung_mass
+
+    @property
+    def static_axle_loads(self) -> tuple[float, float]:
+        """Static tyre contact loads per axle at rest, (front, rear) [N]."""
+        g = self.gravity
+        f = self.sprung_mass * g * self.b / self.wheelbase + self.front.unsprung_mass * g
+        r = self.sprung_mass * g * self.a / self.wheelbase + self.rear.unsprung_mass * g
+        return f, r
+
+    @property
+    def dynamic_index(self) -> float:
+        """Pitch inertia over m_s*a*b [-]; 1 decouples the axles."""
+        return self.pitch_inertia / (self.sprung_mass * self.a * self.b)
+
+    @property
+    def induced_lever(self) -> float:
+        """Lever l_q of the pitch-rate term of the induced angle of attack [m]."""
+        lq = self.aero.induced_lever
+        return self.wheelbase if lq is None else lq
+
+
+def replace_path(obj, path: str, value):
+    """Return a copy of a frozen dataclass with the field at a dotted path replaced.
+
+    ``replace_path(car, "front.tyre_rate", 4.4e5)`` is
+    ``dataclasses.replace(car, front=dataclasses.replace(car.front, tyre_rate=4.4e5))``.
+    Tuple fields are indexed by number (``"front.springs.0.rate"``).
+    """
+    head, _, rest = path.partition(".")
+    if isinstance(obj, tuple):
+        i = int(head)
+        new = value if not rest else replace_path(obj[i], rest, value)
+        return (*obj[:i], new, *obj[i + 1 :])
+    if not dataclasses.is_dataclass(obj) or head not in {f.name for f in dataclasses.fields(obj)}:
+        raise KeyError(path)
+    new = value if not rest else replace_path(getattr(obj, head), rest, value)
+    return dataclasses.replace(obj, **{head: new})

@@ -1,0 +1,168 @@
+"""Linearisation at every speed of a sweep (seed eqs. 13-14, 16, 18-19; MODEL.md section 5).
+
+About the quasi-static state the equations of motion (``aeroride.core.model``) become::
+
+    M ddq + C dq + K q = B0 u + B1 du,        y = Cq q + Cdq dq + Du u + Ddu du
+
+with road heights u = (u_front, u_rear) and outputs y the front and rear tyre contact-load
+variations. K holds the tangent wheel rates, the tyres and the aero stiffness (the aeromap's
+ride-height derivatives, not symmetric in general); C the dampers, the tyre damping and the aero
+damping of the induced angle of attack (proportional to rho*V/2, so it vanishes at rest).
+
+The first-order form uses x = (q, dq - M^-1 B1 u) so that no input derivative enters the state
+equation::
+
+    dx = A x + B u,   y = Cs x + Ds u + E du
+
+E = Ddu is the tyre-damping feedthrough of the road *velocity*; it is zero for undamped tyres
+(the seed's case, seed eq. 19), and then (A, B, Cs, Ds) is an ordinary proper state-space model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aeroride.core.model import mass_matrix
+from aeroride.core.quasistatic import KPH, SweepResult
+
+# body points at the axles: (hf, hr) = P @ q
+_SEL_U = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
+
+
+def _kinematics(a: float, b: float):
+    """T: wheel travels from q; P: body heights at the axles from q."""
+    t = np.array([[-1.0, -a, 1.0, 0.0], [-1.0, b, 0.0, 1.0]])
+    p = np.array([[1.0, a, 0.0, 0.0], [1.0, -b, 0.0, 0.0]])
+    return t, p
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """The linear half car at each speed of a sweep. Axis 0 of every array is the speed.
+
+    Attributes hold the second-order form (M, C, K, B0, B1 and the output maps) and the
+    first-order form (A, B, Cs, Ds, E); ``tau`` is the wheelbase delay L/V (inf at rest).
+    """
+
+    sweep: SweepResult
+    M: np.ndarray  # (n, 4, 4) [kg, kg*m^2]
+    C: np.ndarray  # (n, 4, 4) damping [N*s/m ...]
+    K: np.ndarray  # (n, 4, 4) stiffness [N/m ...]
+    B0: np.ndarray  # (n, 4, 2) road displacement input
+    B1: np.ndarray  # (n, 4, 2) road velocity input (tyre damping)
+    K_aero: np.ndarray  # (n, 4, 4) aero part of K
+    C_aero: np.ndarray  # (n, 4, 4) aero part of C
+    A: np.ndarray  # (n, 8, 8)
+    B: np.ndarray  # (n, 8, 2) columns: front road, rear road (delayed by tau)
+    Cs: np.ndarray  # (n, 2, 8) rows: front, rear contact-load variation [N]
+    Ds: np.ndarray  # (n, 2, 2)
+    E: np.ndarray  # (n, 2, 2) feedthrough of the road velocity (tyre damping)
+    tau: np.ndarray  # (n,) [s] L/V
+
+    @property
+    def speed(self) -> np.ndarray:
+        return self.sweep.speed
+
+    @property
+    def speed_kph(self) -> np.ndarray:
+        return self.sweep.speed / KPH
+
+    def to_control(self, i: int):
+        """python-control ``StateSpace`` at speed index i (inputs: front road, rear road).
+
+        The rear input is the front one delayed by ``tau[i]``; python-control has no pure delay,
+        so apply ``exp(-j*w*tau)`` to the second column yourself. Needs tyre damping zero.
+        """
+        import control
+
+        if np.any(self.E[i] != 0):
+            raise ValueError(
+                "with tyre damping the contact load feeds the road velocity through "
+                "(E != 0): no proper state-space model with road-height inputs exists"
+            )
+        return control.ss(self.A[i], self.B[i], self.Cs[i], self.Ds[i])
+
+    def to_dataframe(self):
+        """Modal summary per speed (pandas, imported lazily)."""
+        from aeroride.core.modes import modes
+
+        return modes(self).to_dataframe()
+
+
+def linearise(sweep: SweepResult) -> LinearModel:
+    """Linear model about the quasi-static state at each speed of ``sweep``.
+
+    Notes
+    -----
+    Stiffness: ``K = T' diag(K_wheel) T + diag(0, 0, k_tf, k_tr) + P' G P`` with T the wheel
+    travel and P the body heights at the axles (seed eqs. 10-11), and ``G[i, j] = q*S*dCzX_i/dh_j``
+    the aero stiffness (seed eqs. 13-14). Damping: ``C = T' diag(c) T + diag(0, 0, c_tf, c_tr) +
+    (rho*S*V/2) P' dCz/dh W`` with W the induced-angle map of (dz_s, dphi) to the effective ride
+    heights times V (seed eqs. 15-16 with MODEL.md's sign).
+    """
+    car = sweep.car
+    n = sweep.speed.size
+    a, b = car.a, car.b
+    t, p = _kinematics(a, b)
+    lq = car.induced_lever
+    w = np.array([[-a, a * lq, 0.0, 0.0], [b, -b * lq, 0.0, 0.0]])  # V * d h_eff / d dq
+
+    h = sweep.ride_height
+    _, _, dczf, dczr = car.aero.axle_coefficients(h[:, 0], h[:, 1])
+    dcz = np.stack([np.stack(dczf, axis=-1), np.stack(dczr, axis=-1)], axis=1)  # (n, 2, 2)
+    rho_s = car.aero.air_density * car.aero.reference_area
+    g_stiff = 0.5 * rho_s * sweep.speed[:, None, None] ** 2 * dcz
+    g_damp = 0.5 * rho_s * sweep.speed[:, None, None] * dcz
+
+    kw = sweep.axle_rate  # (n, 2)
+    cw = np.array([car.front.damping, car.rear.damping])
+    kt = np.array([car.front.tyre_rate, car.rear.tyre_rate])
+    ct = np.array([car.front.tyre_damping, car.rear.tyre_damping])
+
+    k_susp = np.einsum("ia,ni,ib->nab", t, kw, t)
+    c_susp = np.einsum("ia,i,ib->ab", t, cw, t)
+    k_tyre = _SEL_U.T @ np.diag(kt) @ _SEL_U
+    c_tyre = _SEL_U.T @ np.diag(ct) @ _SEL_U
+    k_aero = np.einsum("ia,nij,jb->nab", p, g_stiff, p)
+    c_aero = np.einsum("ia,nij,jb->nab", p, g_damp, w)
+
+    mm = np.broadcast_to(mass_matrix(car), (n, 4, 4))
+    kk = k_susp + k_tyre + k_aero
+    cc = c_susp + c_tyre + c_aero
+    b0 = np.broadcast_to(_SEL_U.T @ np.diag(kt), (n, 4, 2))
+    b1 = np.broadcast_to(_SEL_U.T @ np.diag(ct), (n, 4, 2))
+
+    minv = np.linalg.inv(mm)
+    minv_b1 = minv @ b1
+    zero = np.zeros((n, 4, 4))
+    eye = np.broadcast_to(np.eye(4), (n, 4, 4))
+    a_mat = np.concatenate(
+        [np.concatenate([zero, eye], axis=2), np.concatenate([-minv @ kk, -minv @ cc], axis=2)],
+        axis=1,
+    )
+    b_mat = np.concatenate([minv_b1, minv @ (b0 - cc @ minv_b1)], axis=1)
+    cq = -np.diag(kt) @ _SEL_U
+    cdq = -np.diag(ct) @ _SEL_U
+    cs = np.broadcast_to(np.concatenate([cq, cdq], axis=1), (n, 2, 8)).copy()
+    ds = np.diag(kt) + cdq @ minv_b1
+    e = np.broadcast_to(np.diag(ct), (n, 2, 2)).copy()
+    with np.errstate(divide="ignore"):
+        tau = np.where(sweep.speed > 0, car.wheelbase / np.where(sweep.speed > 0, sweep.speed, 1), np.inf)
+    return LinearModel(
+        sweep=sweep,
+        M=np.array(mm),
+        C=cc,
+        K=kk,
+        B0=np.array(b0),
+        B1=np.array(b1),
+        K_aero=k_aero,
+        C_aero=c_aero,
+        A=a_mat,
+        B=b_mat,
+        Cs=cs,
+        Ds=ds,
+        E=e,
+        tau=tau,
+    )

@@ -1,0 +1,354 @@
+"""Quasi-static speed sweep: the dynamic ride heights (seed section 3.1, MODEL.md section 4).
+
+At each speed, with no longitudinal acceleration, the car sits in the static equilibrium of the
+equations of motion (MODEL.md section 3) with the aero loads. Each axle's suspension and tyre carry
+that axle's downforce, so with the wheel travels s = (s_f, s_r) as unknowns::
+
+    R_i(s) = dF_wheel_i(s_i) - q*S*CzX_i(h_f, h_r) = 0,
+    h_i = h0_i - s_i - dF_wheel_i(s_i) / k_t_i          (drop = suspension + tyre),
+
+solved by Newton's method with a backtracking line search, vectorised over speeds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from aeroride.core.car import Car
+from aeroride.core.elements import axle_force, element_force
+from aeroride.errors import AeroRideError
+
+KPH = 1.0 / 3.6  # [m/s] per km/h
+AXLES = ("front", "rear")
+
+
+class EquilibriumError(AeroRideError):
+    """The quasi-static equilibrium could not be found at some speed."""
+
+
+def default_speeds(v_max_kph: float = 230.0, step_kph: float = 5.0) -> np.ndarray:
+    """The seed's grid: 0 to v_max in steps of 5 km/h, returned in m/s."""
+    n = int(round(v_max_kph / step_kph))
+    return np.linspace(0.0, n * step_kph, n + 1) * KPH
+
+
+def _axles(car: Car):
+    return car.front, car.rear
+
+
+def _state(car: Car, s: np.ndarray, q: np.ndarray):
+    """Everything that follows from the wheel travels s (n, 2) at dynamic pressures q (n,)."""
+    fs = np.empty_like(s)
+    ks = np.empty_like(s)
+    for i, axle in enumerate(_axles(car)):
+        fs[:, i], ks[:, i] = axle_force(axle, s[:, i])
+    kt = np.array([car.front.tyre_rate, car.rear.tyre_rate])
+    h0 = np.array([car.front.static_ride_height, car.rear.static_ride_height])
+    h = h0 - s - fs / kt
+    czf, czr, dczf, dczr = car.aero.axle_coefficients(h[:, 0], h[:, 1])
+    qs = q * car.aero.reference_area
+    fa = np.stack([qs * czf, qs * czr], axis=1)
+    # G[n, i, j] = d F_a_i / d h_j
+    g = qs[:, None, None] * np.stack(
+        [np.stack(dczf, axis=-1), np.stack(dczr, axis=-1)], axis=1
+    )
+    return fs, ks, kt, h, fa, g
+
+
+def _residual_jacobian(car: Car, s: np.ndarray, q: np.ndarray):
+    fs, ks, kt, h, fa, g = _state(car, s, q)
+    r = fs - fa
+    # dR_i/ds_j = K_i delta_ij - G_ij * dh_j/ds_j, dh_j/ds_j = -(1 + K_j/kt_j)
+    dh_ds = -(1.0 + ks / kt)
+    jac = -g * dh_ds[:, None, :]
+    jac[:, 0, 0] += ks[:, 0]
+    jac[:, 1, 1] += ks[:, 1]
+    return r, jac
+
+
+def solve_equilibrium(
+    car: Car, speed, *, tol: float = 1e-9, max_iter: int = 100
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Wheel travels at equilibrium for each speed.
+
+    Parameters
+    ----------
+    car : Car
+    speed : array_like
+        Forward speeds [m/s].
+    tol : float
+        Force residual to reach [N].
+
+    Returns
+    -------
+    s : (n, 2) array
+        Wheel travel from static, (front, rear), compression positive [m].
+    residual : (n, 2) array
+        Final force residual [N].
+    converged : (n,) bool array
+    """
+    speed = np.atleast_1d(np.asarray(speed, dtype=float))
+    q = 0.5 * car.aero.air_density * speed**2
+    n = speed.size
+    s = np.zeros((n, 2))
+    r, jac = _residual_jacobian(car, s, q)
+    norm = np.abs(r).max(axis=1)
+    for _ in range(max_iter):
+        active = norm > tol
+        if not active.any():
+            break
+        det = jac[:, 0, 0] * jac[:, 1, 1] - jac[:, 0, 1] * jac[:, 1, 0]
+        det = np.where(det == 0.0, np.finfo(float).tiny, det)
+        step = np.empty_like(s)
+        step[:, 0] = (jac[:, 1, 1] * r[:, 0] - jac[:, 0, 1] * r[:, 1]) / det
+        step[:, 1] = (jac[:, 0, 0] * r[:, 1] - jac[:, 1, 0] * r[:, 0]) / det
+        step[~active] = 0.0
+        # backtracking: halve the step until the residual decreases
+        lam = np.ones(n)
+        for _ in range(40):
+            trial = s - lam[:, None] * step
+            r_t, jac_t = _residual_jacobian(car, trial, q)
+            norm_t = np.abs(r_t).max(axis=1)
+            ok = (norm_t < norm) | ~active
+            if ok.all():
+                break
+            lam = np.where(ok, lam, 0.5 * lam)
+        s, r, jac, norm = trial, r_t, jac_t, norm_t
+    return s, r, norm <= tol
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """The quasi-static state of the car at each speed of a grid.
+
+    Arrays are per speed (axis 0); axis 1, where present, is the axle: 0 front, 1 rear.
+    Travels and deflections are from the static state at rest, compression positive.
+    """
+
+    car: Car
+    speed: np.ndarray  # [m/s] (n,)
+    wheel_travel: np.ndarray  # [m] (n, 2) suspension travel at the wheel
+    spring_travel: np.ndarray  # [m] (n, 2) corner spring travel (MR * wheel travel)
+    tyre_deflection: np.ndarray  # [m] (n, 2) tyre compression from rest
+    ride_height: np.ndarray  # [m] (n, 2) at the axles
+    suspension_force: np.ndarray  # [N] (n, 2) axle suspension force increment at the wheel
+    bump_stop_force: np.ndarray  # [N] (n, 2) corner bump-stop force, per bump stop, at the spring
+    bump_stop_contact: np.ndarray  # bool (n, 2) corner bump stop compressed
+    axle_rate: np.ndarray  # [N/m] (n, 2) tangent suspension wheel rate of the axle
+    axle_downforce: np.ndarray  # [N] (n, 2) aero load on each axle
+    contact_load: np.ndarray  # [N] (n, 2) mean tyre contact load (static + aero)
+    cz: np.ndarray  # [-] (n,) downforce coefficient
+    czf: np.ndarray  # [-] (n,) front axle share of Cz
+    czr: np.ndarray  # [-] (n,) rear axle share of Cz
+    heave: np.ndarray  # [m] (n,) CG vertical displacement z_s, up positive
+    pitch: np.ndarray  # [rad] (n,) pitch angle, nose-up positive
+    residual: np.ndarray  # [N] (n, 2) equilibrium residual
+    bump_stop_contact_speed: tuple[float | None, float | None]  # [m/s] first contact per axle
+    ground_contact_speed: float | None  # [m/s] first speed with a ride height at the clearance
+    grounded: np.ndarray = field(repr=False)  # bool (n,) ride height at or below clearance
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def speed_kph(self) -> np.ndarray:
+        return self.speed / KPH
+
+    @property
+    def ride_height_drop(self) -> np.ndarray:
+        """Static minus dynamic ride height [m] (n, 2)."""
+        h0 = np.array([self.car.front.static_ride_height, self.car.rear.static_ride_height])
+        return h0 - self.ride_height
+
+    @property
+    def tyre_share(self) -> np.ndarray:
+        """Share of the ride-height drop taken by the tyre [-] (n, 2); NaN at rest."""
+        drop = self.ride_height_drop
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(drop > 0, self.tyre_deflection / np.where(drop > 0, drop, 1), np.nan)
+
+    @property
+    def downforce(self) -> np.ndarray:
+        """Total downforce [N] (n,)."""
+        return self.axle_downforce.sum(axis=1)
+
+    @property
+    def balance(self) -> np.ndarray:
+        """Aero balance, front share of downforce [-] (n,)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return self.czf / self.cz
+
+    @property
+    def cm(self) -> np.ndarray:
+        """Pitch-moment coefficient about the front-axle ground point, nose-up positive [-]."""
+        return self.czr
+
+    @property
+    def tyre_rate(self) -> np.ndarray:
+        return np.array([self.car.front.tyre_rate, self.car.rear.tyre_rate])
+
+    def to_dataframe(self):
+        """The sweep as a pandas DataFrame in engineering units (pandas imported lazily)."""
+        import pandas as pd
+
+        cols = {"speed_kph": self.speed_kph}
+        for i, ax in enumerate(AXLES):
+            cols[f"ride_height_{ax}_mm"] = self.ride_height[:, i] * 1e3
+            cols[f"wheel_travel_{ax}_mm"] = self.wheel_travel[:, i] * 1e3
+            cols[f"spring_travel_{ax}_mm"] = self.spring_travel[:, i] * 1e3
+            cols[f"tyre_deflection_{ax}_mm"] = self.tyre_deflection[:, i] * 1e3
+            cols[f"bump_stop_force_{ax}_N"] = self.bump_stop_force[:, i]
+            cols[f"bump_stop_contact_{ax}"] = self.bump_stop_contact[:, i]
+            cols[f"axle_rate_{ax}_N_per_mm"] = self.axle_rate[:, i] * 1e-3
+            cols[f"downforce_{ax}_N"] = self.axle_downforce[:, i]
+        cols.update(
+            cz=self.cz,
+            czf=self.czf,
+            czr=self.czr,
+            cm=self.cm,
+            aero_balance_front=self.balance,
+            downforce_N=self.downforce,
+        )
+        return pd.DataFrame(cols)
+
+
+def _first_crossing(car: Car, speed: np.ndarray, values: np.ndarray, fn) -> float | None:
+    """First speed where ``values`` (per speed) turns positive, refined with brentq on ``fn``."""
+    idx = np.flatnonzero(values > 0.0)
+    if idx.size == 0:
+        return None
+    i = idx[0]
+    if i == 0:
+        return float(speed[0])
+    return float(brentq(fn, speed[i - 1], speed[i], xtol=1e-6))
+
+
+def sweep(car: Car, speeds=None) -> SweepResult:
+    """Quasi-static equilibrium at each speed (seed section 3.1).
+
+    Parameters
+    ----------
+    car : Car
+    speeds : array_like, optional
+        Forward speeds [m/s], ascending; default 0 to 230 km/h in 5 km/h steps.
+
+    Raises
+    ------
+    EquilibriumError
+        If the equilibrium is not found at a speed where the car is still off the ground;
+        the message names the speeds and the likely reason.
+    """
+    speed = default_speeds() if speeds is None else np.asarray(speeds, dtype=float)
+    if speed.ndim != 1 or speed.size == 0 or np.any(speed < 0) or np.any(np.diff(speed) <= 0):
+        raise ValueError("speeds must be a non-empty, strictly ascending array of values >= 0")
+    s, res, ok = solve_equilibrium(car, speed)
+    q = 0.5 * car.aero.air_density * speed**2
+    fs, ks, kt, h, fa, g = _state(car, s, q)
+    grounded = h.min(axis=1) <= car.ground_clearance
+    bad = ~ok & ~np.maximum.accumulate(grounded)
+    if bad.any():
+        v = speed[bad] / KPH
+        det = np.linalg.det(_residual_jacobian(car, s, q)[1])
+        why = (
+            "the aero stiffness exceeds the suspension and tyre stiffness (static divergence)"
+            if np.any(det[bad] <= 0)
+            else "Newton's method did not converge"
+        )
+        raise EquilibriumError(
+            f"no quasi-static equilibrium at {', '.join(f'{x:.1f}' for x in v)} km/h: {why}; "
+            f"largest residual {np.abs(res[bad]).max():.3g} N"
+        )
+
+    corner = [ax.springs[0] for ax in _axles(car)]
+    spring_travel = np.stack([corner[i].motion_ratio * s[:, i] for i in range(2)], axis=1)
+    bump = np.stack([element_force(corner[i], s[:, i])[2] for i in range(2)], axis=1)
+    contact = np.stack(
+        [
+            (spring_travel[:, i] > corner[i].bump_stop_gap)
+            if corner[i].bump_stop is not None
+            else np.zeros(speed.size, bool)
+            for i in range(2)
+        ],
+        axis=1,
+    )
+    czf, czr = fa[:, 0], fa[:, 1]
+    qs = q * car.aero.reference_area
+    with np.errstate(invalid="ignore", divide="ignore"):
+        czf_c = np.where(qs > 0, czf / np.where(qs > 0, qs, 1.0), np.nan)
+        czr_c = np.where(qs > 0, czr / np.where(qs > 0, qs, 1.0), np.nan)
+    # coefficients at rest are those of the static ride heights
+    czf0, czr0, _, _ = car.aero.axle_coefficients(h[:, 0], h[:, 1])
+    czf_c = np.where(qs > 0, czf_c, czf0)
+    czr_c = np.where(qs > 0, czr_c, czr0)
+
+    def _scalar(v: float, axis: int, what: str) -> float:
+        si, _, _ = solve_equilibrium(car, [v])
+        if what == "gap":
+            return corner[axis].motion_ratio * si[0, axis] - corner[axis].bump_stop_gap
+        qv = np.array([0.5 * car.aero.air_density * v**2])
+        hv = _state(car, si, qv)[3]
+        return car.ground_clearance - hv[0].min()
+
+    contact_speed = tuple(
+        _first_crossing(
+            car,
+            speed,
+            spring_travel[:, i] - corner[i].bump_stop_gap,
+            lambda v, i=i: _scalar(v, i, "gap"),
+        )
+        if corner[i].bump_stop is not None
+        else None
+        for i in range(2)
+    )
+    ground_speed = _first_crossing(
+        car, speed, car.ground_clearance - h.min(axis=1) + 0.0, lambda v: _scalar(v, 0, "ground")
+    )
+    if grounded.any() and ground_speed is None:
+        ground_speed = float(speed[np.flatnonzero(grounded)[0]])
+    warnings = []
+    if ground_speed is not None:
+        warnings.append(
+            f"the car touches the ground (ride height at the {car.ground_clearance * 1e3:.1f} mm "
+            f"clearance) at {ground_speed / KPH:.1f} km/h; results above it are not physical"
+        )
+    for i, ax in enumerate(_axles(car)):
+        for e in ax.springs:
+            if e.bump_stop is not None:
+                x = e.motion_ratio * s[:, i] - e.bump_stop_gap
+                over = x > e.bump_stop.travel[-1]
+                if over.any():
+                    warnings.append(
+                        f"{AXLES[i]} bump stop compressed beyond its table from "
+                        f"{speed[np.flatnonzero(over)[0]] / KPH:.0f} km/h "
+                        f"(extended with its last rate)"
+                    )
+    fc0 = np.array(car.static_axle_loads)
+    heave = -(car.b * (s[:, 0] + fs[:, 0] / kt[0]) + car.a * (s[:, 1] + fs[:, 1] / kt[1]))
+    heave = heave / car.wheelbase
+    drop = np.array([car.front.static_ride_height, car.rear.static_ride_height]) - h
+    pitch = (drop[:, 1] - drop[:, 0]) / car.wheelbase
+    return SweepResult(
+        car=car,
+        speed=speed,
+        wheel_travel=s,
+        spring_travel=spring_travel,
+        tyre_deflection=fs / kt,
+        ride_height=h,
+        suspension_force=fs,
+        bump_stop_force=bump,
+        bump_stop_contact=contact,
+        axle_rate=ks,
+        axle_downforce=fa,
+        contact_load=fc0 + fa,
+        cz=czf_c + czr_c,
+        czf=czf_c,
+        czr=czr_c,
+        heave=heave,
+        pitch=pitch,
+        residual=res,
+        bump_stop_contact_speed=contact_speed,
+        ground_contact_speed=ground_speed,
+        grounded=grounded,
+        warnings=tuple(warnings),
+    )

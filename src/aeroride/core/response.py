@@ -1,0 +1,231 @@
+"""Tyre contact-load frequency response and RMS per speed (seed section 4, MODEL.md sections 6-7).
+
+With the front road input u(t) and the rear one u(t - tau), tau = L/V (seed eq. 7), the contact
+load of each axle responds to the front road as ``H = H_f + H_r * exp(-j*w*tau)``, computed exactly
+(no Pade approximation). The contact-load PSD ("inertance" in the seed) is ``|H|^2 * G(f)`` and
+its integral over the band the variance.
+
+The FRF is evaluated in pole-residue form, ``H(jw) = Cs V diag(1/(jw - lambda)) V^-1 B + Ds +
+jw E``, one eigen-decomposition per speed and pure broadcasting over frequencies; speeds whose
+eigenvector matrix is ill-conditioned fall back to a direct batched solve of
+``(-w^2 M + jw C + K) Q = B0 + jw B1``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import simpson
+
+from aeroride.core.linear import LinearModel
+from aeroride.core.modes import ModesResult, modes
+from aeroride.core.quasistatic import AXLES, KPH
+from aeroride.errors import AeroRideError
+
+DEFAULT_BAND = (0.1, 60.0)  # [Hz] seed section 4
+LIFT_OFF_SHARE = 1.0 / 3.0  # RMS / mean contact load above which the linear model is doubtful
+_COND_LIMIT = 1e10
+
+
+class ConvergenceError(AeroRideError):
+    """The frequency grid did not converge."""
+
+
+def frf_direct(lin: LinearModel, freq) -> np.ndarray:
+    """Contact-load FRF per road input, by a direct batched solve.
+
+    Returns
+    -------
+    (n_speed, n_freq, 2 outputs, 2 inputs) complex [N/m]; inputs (front road, rear road) with no
+    delay applied.
+    """
+    omega = 2 * np.pi * np.asarray(freq, dtype=float)
+    jw = 1j * omega[None, :, None, None]
+    z = -(omega[None, :, None, None] ** 2) * lin.M[:, None] + jw * lin.C[:, None] + lin.K[:, None]
+    rhs = lin.B0[:, None] + jw * lin.B1[:, None]
+    qh = np.linalg.solve(z, rhs)  # (n, f, 4, 2)
+    cq = lin.Cs[:, None, :, :4]
+    cdq = lin.Cs[:, None, :, 4:]
+    kt = lin.Ds[:, None] - cdq @ np.linalg.solve(lin.M, lin.B1)[:, None]  # Du
+    return (cq + jw * cdq) @ qh + kt + jw * lin.E[:, None]
+
+
+def frf(lin: LinearModel, freq) -> np.ndarray:
+    """Contact-load FRF per road input (n_speed, n_freq, 2, 2) [N/m], pole-residue form."""
+    omega = 2 * np.pi * np.asarray(freq, dtype=float)
+    lam, vec = np.linalg.eig(lin.A)
+    cond = np.linalg.cond(vec)
+    ok = cond < _COND_LIMIT
+    out = np.empty((lam.shape[0], omega.size, 2, 2), dtype=complex)
+    if ok.any():
+        cv = lin.Cs[ok] @ vec[ok]  # (m, 2, 8)
+        vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8, 2)
+        res = cv[:, :, :, None] * vb[:, None, :, :]  # (m, 2, 8, 2)
+        pole = 1.0 / (1j * omega[None, :, None] - lam[ok][:, None, :])  # (m, f, 8)
+        out[ok] = np.einsum("mfk,mikj->mfij", pole, res, optimize=True)
+        out[ok] += lin.Ds[ok][:, None] + 1j * omega[None, :, None, None] * lin.E[ok][:, None]
+    if (~ok).any():
+        sub = _subset(lin, ~ok)
+        out[~ok] = frf_direct(sub, freq)
+    return out
+
+
+def _subset(lin: LinearModel, mask) -> LinearModel:
+    import dataclasses
+
+    kw = {
+        f.name: getattr(lin, f.name)[mask]
+        for f in dataclasses.fields(lin)
+        if f.name not in ("sweep",)
+    }
+    return dataclasses.replace(lin, **kw)
+
+
+def delayed_sum(h_axle: np.ndarray, freq, tau) -> np.ndarray:
+    """``H = H_f + H_r * exp(-j*w*tau)`` per output (n_speed, n_freq, 2) (seed eq. 7)."""
+    omega = 2 * np.pi * np.asarray(freq, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    finite = np.isfinite(tau)
+    delay = np.where(finite[:, None], np.exp(-1j * omega[None, :] * np.where(finite, tau, 0)[:, None]), 0)
+    return h_axle[..., 0] + h_axle[..., 1] * delay[:, :, None]
+
+
+@dataclass(frozen=True)
+class ResponseResult:
+    """Contact-load response on a converged frequency grid. Axis order: speed, frequency, axle."""
+
+    linear: LinearModel
+    modes: ModesResult
+    road: object  # Road or MeasuredRoad
+    freq: np.ndarray  # [Hz] (f,) uniform grid over the band
+    h_axle: np.ndarray = field(repr=False)  # [N/m] (n, f, 2 out, 2 in) FRF per road input
+    h: np.ndarray = field(repr=False)  # [N/m] (n, f, 2) FRF to the front road, delay applied
+    road_psd: np.ndarray = field(repr=False)  # [m^2/Hz] (n, f)
+    psd: np.ndarray = field(repr=False)  # [N^2/Hz] (n, f, 2) contact-load PSD ("inertance")
+    variance: np.ndarray  # [N^2] (n, 2)
+    grid_change: float  # relative change of the RMS at the last grid doubling
+    valid: np.ndarray  # bool (n,) stable and off the ground: the RMS means something
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def speed(self) -> np.ndarray:
+        return self.linear.speed
+
+    @property
+    def speed_kph(self) -> np.ndarray:
+        return self.linear.speed / KPH
+
+    @property
+    def rms(self) -> np.ndarray:
+        """Contact-load RMS per speed and axle [N] (n, 2); NaN where not ``valid``."""
+        return np.where(self.valid[:, None], np.sqrt(self.variance), np.nan)
+
+    @property
+    def rms_share(self) -> np.ndarray:
+        """RMS over the mean contact load at that speed [-] (n, 2)."""
+        return self.rms / self.linear.sweep.contact_load
+
+    @property
+    def lift_off_risk(self) -> np.ndarray:
+        """bool (n, 2): the RMS exceeds a third of the mean contact load."""
+        with np.errstate(invalid="ignore"):
+            return self.rms_share > LIFT_OFF_SHARE
+
+    def to_dataframe(self):
+        import pandas as pd
+
+        cols = {"speed_kph": self.speed_kph, "valid": self.valid}
+        for i, ax in enumerate(AXLES):
+            cols[f"contact_load_rms_{ax}_N"] = self.rms[:, i]
+            cols[f"rms_share_{ax}"] = self.rms_share[:, i]
+        return pd.DataFrame(cols)
+
+
+def _band_variance(lin, road, freq):
+    h_axle = frf(lin, freq)
+    h = delayed_sum(h_axle, freq, lin.tau)
+    g = road.temporal_psd(freq, lin.speed)
+    psd = np.abs(h) ** 2 * g[:, :, None]
+    var = simpson(psd, x=freq, axis=1)
+    return h_axle, h, g, psd, var
+
+
+def response(
+    lin: LinearModel,
+    road,
+    *,
+    band: tuple[float, float] = DEFAULT_BAND,
+    rtol: float = 1e-3,
+    start_points: int = 1025,
+    max_points: int = 2**18 + 1,
+) -> ResponseResult:
+    """Contact-load PSD and RMS at each speed on a frequency grid checked to converge.
+
+    The uniform grid over ``band`` is doubled until the RMS of every speed and axle changes by
+    less than ``rtol`` (0.1 % by default, MODEL.md section 6); the finer grid is kept.
+
+    Raises
+    ------
+    ConvergenceError
+        If ``max_points`` is reached first (names the speed with the largest change).
+    """
+    f_lo, f_hi = band
+    if not (0 < f_lo < f_hi):
+        raise ValueError(f"frequency band {band}: expected 0 < low < high [Hz]")
+    md = modes(lin)
+    sweep = lin.sweep
+    valid = ~md.unstable & ~np.maximum.accumulate(sweep.grounded)
+    npts = start_points
+    freq = np.linspace(f_lo, f_hi, npts)
+    prev = _band_variance(lin, road, freq)
+    while True:
+        npts = 2 * npts - 1
+        freq = np.linspace(f_lo, f_hi, npts)
+        cur = _band_variance(lin, road, freq)
+        rms0, rms1 = np.sqrt(prev[4]), np.sqrt(cur[4])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rel = np.where(rms1 > 0, np.abs(rms1 - rms0) / np.where(rms1 > 0, rms1, 1), 0.0)
+        rel = np.where(valid[:, None], rel, 0.0)
+        change = float(rel.max())
+        if change < rtol:
+            break
+        if npts >= max_points:
+            k = int(np.unravel_index(np.argmax(rel), rel.shape)[0])
+            raise ConvergenceError(
+                f"contact-load RMS not converged on {npts} frequency points: it still changes "
+                f"by {change:.2%} at {lin.speed[k] / KPH:.1f} km/h"
+            )
+        prev = cur
+    h_axle, h, g, psd, var = cur
+    warnings = []
+    if md.unstable.any():
+        warnings.append(
+            "UNSTABLE linear model (a root in the right half plane: aero stiffness or negative "
+            f"aero damping beats the suspension, the onset of porpoising) at "
+            f"{', '.join(f'{v:.0f}' for v in md.unstable_kph)} km/h: no RMS is reported there"
+        )
+    share = np.sqrt(var) / sweep.contact_load
+    risky = valid[:, None] & (share > LIFT_OFF_SHARE)
+    for i, ax in enumerate(AXLES):
+        if risky[:, i].any():
+            v = sweep.speed_kph[risky[:, i]]
+            warnings.append(
+                f"{ax} contact-load RMS above 1/3 of the mean load from {v[0]:.0f} km/h "
+                f"(up to {share[risky[:, i], i].max():.0%}): the tyre leaves the ground often and "
+                "the linear model is out of its depth"
+            )
+    return ResponseResult(
+        linear=lin,
+        modes=md,
+        road=road,
+        freq=freq,
+        h_axle=h_axle,
+        h=h,
+        road_psd=g,
+        psd=psd,
+        variance=var,
+        grid_change=change,
+        valid=valid,
+        warnings=tuple(warnings),
+    )

@@ -1,0 +1,123 @@
+"""The Road Holding Performance Index (seed section 4, Figs. 8, 10, 14; MODEL.md section 7).
+
+RHPI of a circuit = integral of the contact-load RMS over the circuit's speed window
+[v_min, v_max], per axle, speed in km/h (the seed's definition, unit N*km/h), and the front/rear
+average for the whole car. Lower is better. The window mean (RHPI / window width, in N) compares
+circuits of different speed ranges.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from aeroride.core.quasistatic import KPH
+from aeroride.core.response import ResponseResult
+from aeroride.errors import AeroRideError
+
+
+class WindowError(AeroRideError):
+    """A circuit's speed window is not covered by valid results."""
+
+
+@dataclass(frozen=True)
+class Circuit:
+    """A circuit's speed window and the seed's Table 1 descriptors."""
+
+    name: str
+    v_min: float  # [m/s] lowest speed of the window
+    v_max: float  # [m/s] highest speed of the window
+    v_median: float | None = None  # [m/s]
+    v_apex_min_avg: float | None = None  # [m/s] average minimum speed at the apexes
+    aero_configuration: str = ""
+    roughness: str = ""
+    turns: int | None = None
+
+    def __post_init__(self) -> None:
+        if not (0 <= self.v_min < self.v_max):
+            raise ValueError(f"circuit {self.name!r}: expected 0 <= v_min < v_max")
+
+
+@dataclass(frozen=True)
+class RhpiResult:
+    """RHPI per circuit. Arrays are (n_circuits, 3) with columns (front, rear, average)."""
+
+    circuits: tuple[Circuit, ...]
+    index: np.ndarray  # [N*km/h] integral of the RMS over the window
+    mean: np.ndarray  # [N] window-mean RMS
+
+    COLUMNS = ("front", "rear", "average")
+
+    def as_dict(self) -> dict:
+        return {
+            c.name: {
+                "rhpi": dict(zip(self.COLUMNS, map(float, self.index[i]), strict=True)),
+                "mean_N": dict(zip(self.COLUMNS, map(float, self.mean[i]), strict=True)),
+            }
+            for i, c in enumerate(self.circuits)
+        }
+
+    def to_dataframe(self):
+        import pandas as pd
+
+        rows = []
+        for i, c in enumerate(self.circuits):
+            row = {"circuit": c.name, "v_min_kph": c.v_min / KPH, "v_max_kph": c.v_max / KPH}
+            for j, col in enumerate(self.COLUMNS):
+                row[f"rhpi_{col}"] = self.index[i, j]
+                row[f"mean_{col}_N"] = self.mean[i, j]
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+
+def window_integral(speed_kph, values, v_lo_kph: float, v_hi_kph: float) -> np.ndarray:
+    """Trapezoidal integral of ``values`` (n, ...) over [v_lo, v_hi] in km/h.
+
+    The window's ends are interpolated linearly between grid speeds.
+    """
+    v = np.asarray(speed_kph, dtype=float)
+    y = np.asarray(values, dtype=float)
+    inner = (v > v_lo_kph) & (v < v_hi_kph)
+    ends = [np.array([np.interp(v_lo_kph, v, col), np.interp(v_hi_kph, v, col)]) for col in y.T]
+    ends = np.stack(ends, axis=1)
+    vv = np.concatenate([[v_lo_kph], v[inner], [v_hi_kph]])
+    yy = np.concatenate([ends[:1], y[inner], ends[1:]])
+    return np.trapezoid(yy, vv, axis=0)
+
+
+def rhpi(resp: ResponseResult, circuits) -> RhpiResult:
+    """RHPI of each circuit from the contact-load RMS per speed.
+
+    Raises
+    ------
+    WindowError
+        If a window reaches outside the speeds of ``resp`` or over a speed where the RMS is not
+        valid (unstable linear model, car on the ground): never silently clipped.
+    """
+    circuits = tuple(circuits)
+    v = resp.speed_kph
+    rms = resp.rms
+    out = np.empty((len(circuits), 3))
+    for i, c in enumerate(circuits):
+        lo, hi = c.v_min / KPH, c.v_max / KPH
+        if lo < v[0] - 1e-9 or hi > v[-1] + 1e-9:
+            raise WindowError(
+                f"circuit {c.name!r}: window {lo:.0f}-{hi:.0f} km/h is outside the analysed "
+                f"speeds {v[0]:.0f}-{v[-1]:.0f} km/h"
+            )
+        # grid speeds that the window's integral touches
+        touched = (v >= v[np.searchsorted(v, lo, side="right") - 1]) & (
+            v <= v[min(np.searchsorted(v, hi, side="left"), v.size - 1)]
+        )
+        if not resp.valid[touched].all():
+            bad = v[touched & ~resp.valid]
+            raise WindowError(
+                f"circuit {c.name!r}: no valid contact-load RMS at "
+                f"{', '.join(f'{x:.0f}' for x in bad)} km/h inside its window "
+                f"{lo:.0f}-{hi:.0f} km/h (see the warnings: unstable or on the ground)"
+            )
+        out[i, :2] = window_integral(v, np.nan_to_num(rms), lo, hi)
+    out[:, 2] = out[:, :2].mean(axis=1)
+    widths = np.array([(c.v_max - c.v_min) / KPH for c in circuits])
+    return RhpiResult(circuits=circuits, index=out, mean=out / widths[:, None])

@@ -1,0 +1,150 @@
+"""Road input: ISO 8608 roughness classes and measured profiles (MODEL.md section 6).
+
+The spatial one-sided displacement PSD is ``Gd(n) = Gd(n0) * (n/n0)**-w`` [m^3] with n the
+spatial frequency [cycle/m], n0 = 0.1 cycle/m and waviness w = 2 (ISO 8608:2016, eq. 5 and
+Table 3). At speed V the temporal one-sided PSD is ``G(f) = Gd(f/V) / V`` [m^2/Hz].
+
+References
+----------
+ISO 8608:2016, Mechanical vibration - Road surface profiles - Reporting of measured data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+N0 = 0.1  # [cycle/m] ISO 8608 reference spatial frequency
+
+# ISO 8608:2016 Table 3: geometric mean of Gd(n0) per class [1e-6 m^3]; each class spans a
+# factor 2 either side of its mean (class A from 0, class H upwards).
+ISO_8608_LEVELS = {
+    "A": 16e-6,
+    "B": 64e-6,
+    "C": 256e-6,
+    "D": 1024e-6,
+    "E": 4096e-6,
+    "F": 16384e-6,
+    "G": 65536e-6,
+    "H": 262144e-6,
+}
+
+
+@dataclass(frozen=True)
+class Road:
+    """A road as a power-law spatial displacement PSD, ``Gd(n) = level * (n/n0)**-waviness``."""
+
+    level: float  # [m^3] Gd(n0)
+    waviness: float = 2.0  # [-] w
+    n0: float = N0  # [cycle/m]
+    name: str = ""
+
+    def spatial_psd(self, n):
+        """One-sided spatial displacement PSD [m^3] at spatial frequencies n [cycle/m]."""
+        return self.level * (np.asarray(n, dtype=float) / self.n0) ** (-self.waviness)
+
+    def temporal_psd(self, freq, speed):
+        """One-sided temporal PSD [m^2/Hz], shape (n_speed, n_freq); zero at rest.
+
+        Parameters
+        ----------
+        freq : array (f,) [Hz]
+        speed : array (n,) [m/s]
+        """
+        freq = np.asarray(freq, dtype=float)
+        speed = np.atleast_1d(np.asarray(speed, dtype=float))[:, None]
+        moving = speed > 0
+        v = np.where(moving, speed, 1.0)
+        return np.where(moving, self.spatial_psd(freq[None, :] / v) / v, 0.0)
+
+    @property
+    def iso_class(self) -> str:
+        """The ISO 8608 class whose range holds this level (for w = 2 roads)."""
+        for name, mean in ISO_8608_LEVELS.items():
+            if self.level < 2.0 * mean:
+                return name
+        return "H"
+
+
+def iso8608(road_class: str = "C", waviness: float = 2.0) -> Road:
+    """The ISO 8608 road of a class (A-H) at its geometric-mean level."""
+    key = road_class.strip().upper()
+    if key not in ISO_8608_LEVELS:
+        raise ValueError(f"ISO 8608 road class {road_class!r}: expected one of A-H")
+    return Road(level=ISO_8608_LEVELS[key], waviness=waviness, name=f"ISO 8608 class {key}")
+
+
+@dataclass(frozen=True)
+class MeasuredRoad:
+    """A road described by its measured spatial PSD (from a profile through Welch's method).
+
+    Between the measured spatial frequencies the PSD is interpolated in log-log; outside them it
+    is extended by the power law fitted to the measurement (``fit``), and ``coverage`` tells which
+    share of a temporal band is measured.
+    """
+
+    n: np.ndarray  # [cycle/m] spatial frequencies (ascending, > 0)
+    psd: np.ndarray  # [m^3] one-sided spatial displacement PSD
+    fit: Road  # power law fitted to the measured PSD, used outside the measured range
+    name: str = "measured profile"
+
+    def spatial_psd(self, n):
+        n = np.asarray(n, dtype=float)
+        inside = (n >= self.n[0]) & (n <= self.n[-1])
+        logn = np.log(np.clip(n, self.n[0], self.n[-1]))
+        measured = np.exp(np.interp(logn, np.log(self.n), np.log(self.psd)))
+        return np.where(inside, measured, self.fit.spatial_psd(n))
+
+    def temporal_psd(self, freq, speed):
+        freq = np.asarray(freq, dtype=float)
+        speed = np.atleast_1d(np.asarray(speed, dtype=float))[:, None]
+        moving = speed > 0
+        v = np.where(moving, speed, 1.0)
+        return np.where(moving, self.spatial_psd(freq[None, :] / v) / v, 0.0)
+
+    @property
+    def level(self) -> float:
+        return self.fit.level
+
+    @property
+    def waviness(self) -> float:
+        return self.fit.waviness
+
+    @property
+    def iso_class(self) -> str:
+        return self.fit.iso_class
+
+
+def profile_psd(distance, elevation, *, segment_length: float | None = None) -> MeasuredRoad:
+    """Spatial PSD of a measured profile by Welch's method (scipy.signal.welch).
+
+    Parameters
+    ----------
+    distance : array [m], strictly increasing (resampled to its median spacing)
+    elevation : array [m]
+    segment_length : float, optional
+        Welch segment length [m]; default an eighth of the record (at least 256 samples).
+    """
+    from scipy.signal import welch
+
+    x = np.asarray(distance, dtype=float)
+    z = np.asarray(elevation, dtype=float)
+    if x.ndim != 1 or x.shape != z.shape or x.size < 64:
+        raise ValueError("a road profile needs at least 64 points of distance and elevation")
+    if np.any(np.diff(x) <= 0):
+        raise ValueError("road profile distance must increase strictly")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(z))):
+        raise ValueError("road profile has non-finite values")
+    dx = float(np.median(np.diff(x)))
+    xu = np.arange(x[0], x[-1] + 0.5 * dx, dx)
+    zu = np.interp(xu, x, z)
+    nper = len(xu) // 8 if segment_length is None else int(round(segment_length / dx))
+    nper = int(min(max(nper, 256), len(xu)))
+    n, g = welch(zu, fs=1.0 / dx, nperseg=nper, detrend="linear", scaling="density")
+    keep = (n > 0) & (g > 0)
+    n, g = n[keep], g[keep]
+    # least-squares power law in log-log: log g = log Gd0 - w log(n/n0)
+    w, logc = np.polyfit(np.log(n / N0), np.log(g), 1)
+    fit = Road(level=float(np.exp(logc)), waviness=float(-w), name="power-law fit")
+    return MeasuredRoad(n=n, psd=g, fit=fit)
