@@ -1,0 +1,1 @@
+"""aeroride's command line."""

@@ -1,0 +1,54 @@
+"""``aeroride`` command line: one module per subcommand, errors as one line, never a traceback.
+
+Each subcommand lives in ``aeroride.cli.<name>`` and defines ``add_parser(subparsers)`` (which
+registers its parser and sets ``func``) and the function that runs it, returning an exit code.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from aeroride import __version__
+from aeroride.errors import AeroRideError
+
+SUBCOMMANDS = ("check", "static", "analyze", "report", "study", "rig")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="aeroride",
+        description="Ride and aero-platform analysis of high-downforce race cars.",
+    )
+    parser.add_argument("--version", action="version", version=f"aeroride {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in SUBCOMMANDS:
+        try:
+            module = importlib.import_module(f"aeroride.cli.{name}")
+        except ModuleNotFoundError as e:
+            if e.name == f"aeroride.cli.{name}":
+                continue  # not built yet
+            raise
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except AeroRideError as e:
+        print(f"aeroride: error: {e}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("aeroride: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

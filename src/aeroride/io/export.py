@@ -1,0 +1,181 @@
+"""Result objects to plain data (JSON, CSV) in engineering units: the edge's one mapping."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from aeroride import __version__
+from aeroride.core.quasistatic import AXLES, KPH
+
+
+def _clean(x):
+    """numpy to plain Python; NaN and inf become None (null in JSON)."""
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _clean(x.tolist())
+    if isinstance(x, np.bool_ | bool):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, float | np.floating):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    return x
+
+
+def _axles(arr, scale=1.0):
+    return {ax: np.asarray(arr)[:, i] * scale for i, ax in enumerate(AXLES)}
+
+
+def _kph(v):
+    return None if v is None else v / KPH
+
+
+def sweep_dict(sw) -> dict:
+    """The quasi-static sweep as a dict (issue 2's JSON keys); arrays are per speed."""
+    return _clean(
+        {
+            "car": sw.car.name,
+            "speed_kph": sw.speed_kph,
+            "ride_height_mm": _axles(sw.ride_height, 1e3),
+            "ride_height_drop_mm": _axles(sw.ride_height_drop, 1e3),
+            "suspension_travel_mm": _axles(sw.wheel_travel, 1e3),
+            "spring_travel_mm": _axles(sw.spring_travel, 1e3),
+            "tyre_deflection_mm": _axles(sw.tyre_deflection, 1e3),
+            "bump_stop_force_N": _axles(sw.bump_stop_force),
+            "bump_stop_in_contact": _axles(sw.bump_stop_contact),
+            "axle_rate_N_per_mm": _axles(sw.axle_rate, 1e-3),
+            "axle_downforce_N": _axles(sw.axle_downforce),
+            "contact_load_N": _axles(sw.contact_load),
+            "downforce_N": sw.downforce,
+            "aero_balance_front": sw.balance,
+            "cz": sw.cz,
+            "czf": sw.czf,
+            "czr": sw.czr,
+            "cm": sw.cm,
+            "pitch_deg": np.degrees(sw.pitch),
+            "bump_stop_contact_kph": {
+                ax: _kph(v) for ax, v in zip(AXLES, sw.bump_stop_contact_speed, strict=True)
+            },
+            "ground_contact_kph": _kph(sw.ground_contact_speed),
+            "warnings": list(sw.warnings),
+        }
+    )
+
+
+def analysis_dict(res) -> dict:
+    """The whole analysis as a dict (issue 3's JSON keys); arrays are per speed."""
+    out = sweep_dict(res.sweep)
+    resp, md = res.response, res.modes
+    out.update(
+        _clean(
+            {
+                "aeroride_version": __version__,
+                "road": {
+                    "name": getattr(resp.road, "name", ""),
+                    "level_m3": resp.road.level,
+                    "waviness": resp.road.waviness,
+                },
+                "band_Hz": [float(resp.freq[0]), float(resp.freq[-1])],
+                "frequency_points": int(resp.freq.size),
+                "grid_change": resp.grid_change,
+                "contact_load_rms_N": _axles(resp.rms),
+                "contact_load_rms_share": _axles(resp.rms_share),
+                "lift_off_risk": _axles(resp.lift_off_risk),
+                "rms_valid": resp.valid,
+                "modes": [
+                    [
+                        {
+                            "name": name,
+                            "frequency_Hz": md.frequency[i, j],
+                            "damping_ratio": md.damping_ratio[i, j],
+                        }
+                        for j, name in enumerate(md.names)
+                    ]
+                    for i in range(md.speed.size)
+                ],
+                "unstable_kph": md.unstable_kph,
+                "circuits": {
+                    c.name: {"v_min_kph": c.v_min / KPH, "v_max_kph": c.v_max / KPH}
+                    for c in res.rhpi.circuits
+                },
+                "rhpi": {
+                    c.name: dict(zip(res.rhpi.COLUMNS, res.rhpi.index[i], strict=True))
+                    for i, c in enumerate(res.rhpi.circuits)
+                },
+                "rhpi_mean_N": {
+                    c.name: dict(zip(res.rhpi.COLUMNS, res.rhpi.mean[i], strict=True))
+                    for i, c in enumerate(res.rhpi.circuits)
+                },
+                "warnings": list(res.warnings),
+            }
+        )
+    )
+    return out
+
+
+def write_atomic(path, text: str) -> Path:
+    """Write text to path through a temporary file and a rename: never a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_json(path, data: dict) -> Path:
+    return write_atomic(path, json.dumps(data, indent=2) + "\n")
+
+
+def sweep_rows(sw) -> tuple[list[str], list[list]]:
+    """The sweep as a CSV table (header, rows) in engineering units."""
+    df_cols = [
+        ("speed_kph", sw.speed_kph),
+        *[(f"ride_height_{ax}_mm", sw.ride_height[:, i] * 1e3) for i, ax in enumerate(AXLES)],
+        *[
+            (f"suspension_travel_{ax}_mm", sw.wheel_travel[:, i] * 1e3)
+            for i, ax in enumerate(AXLES)
+        ],
+        *[(f"spring_travel_{ax}_mm", sw.spring_travel[:, i] * 1e3) for i, ax in enumerate(AXLES)],
+        *[
+            (f"tyre_deflection_{ax}_mm", sw.tyre_deflection[:, i] * 1e3)
+            for i, ax in enumerate(AXLES)
+        ],
+        *[(f"bump_stop_force_{ax}_N", sw.bump_stop_force[:, i]) for i, ax in enumerate(AXLES)],
+        *[(f"axle_rate_{ax}_N_per_mm", sw.axle_rate[:, i] * 1e-3) for i, ax in enumerate(AXLES)],
+        *[(f"downforce_{ax}_N", sw.axle_downforce[:, i]) for i, ax in enumerate(AXLES)],
+        ("downforce_N", sw.downforce),
+        ("cz", sw.cz),
+        ("aero_balance_front", sw.balance),
+        ("cm", sw.cm),
+    ]
+    header = [name for name, _ in df_cols]
+    cols = [np.asarray(v, dtype=float) for _, v in df_cols]
+    rows = [[f"{c[i]:.6g}" for c in cols] for i in range(sw.speed.size)]
+    return header, rows
+
+
+def write_csv(path, header, rows) -> Path:
+    import io
+
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(header)
+    w.writerows(rows)
+    return write_atomic(path, buf.getvalue())
