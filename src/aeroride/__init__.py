@@ -12,57 +12,55 @@ wheelbase delay, ISO 8608 road, contact-load RMS per speed and the Road Holding 
 
 __version__ = "0.1.0"
 
-from aeroride.core.analysis import AnalysisResult, analyze, speeds_covering  # noqa: E402
-from aeroride.core.car import (  # noqa: E402
-    Aero,
-    Axle,
-    BumpStop,
-    Car,
-    Polynomial2,
-    SpringElement,
-    replace_path,
-)
-from aeroride.core.linear import LinearModel, linearise  # noqa: E402
-from aeroride.core.modes import ModesResult, modes  # noqa: E402
-from aeroride.core.quasistatic import SweepResult, default_speeds, sweep  # noqa: E402
-from aeroride.core.response import ResponseResult, response  # noqa: E402
-from aeroride.core.rhpi import Circuit, RhpiResult, rhpi  # noqa: E402
-from aeroride.core.road import MeasuredRoad, Road, iso8608, profile_psd  # noqa: E402
-from aeroride.errors import AeroRideError  # noqa: E402
-from aeroride.io import example_car_path, load_car  # noqa: E402
-from aeroride.io.circuits import load_circuits, parse_circuit, seed_circuits  # noqa: E402
+# Public names, imported on first use (PEP 562) so that ``import aeroride.core...`` stays free of
+# the edge layers (pint, file loading).
+_LAZY = {
+    "Aero": "aeroride.core.car",
+    "AeroRideError": "aeroride.errors",
+    "AnalysisResult": "aeroride.core.analysis",
+    "Axle": "aeroride.core.car",
+    "BumpStop": "aeroride.core.car",
+    "Car": "aeroride.core.car",
+    "Circuit": "aeroride.core.rhpi",
+    "LinearModel": "aeroride.core.linear",
+    "MeasuredRoad": "aeroride.core.road",
+    "ModesResult": "aeroride.core.modes",
+    "Polynomial2": "aeroride.core.car",
+    "ResponseResult": "aeroride.core.response",
+    "RhpiResult": "aeroride.core.rhpi",
+    "Road": "aeroride.core.road",
+    "SpringElement": "aeroride.core.car",
+    "SweepResult": "aeroride.core.quasistatic",
+    "analyze": "aeroride.core.analysis",
+    "default_speeds": "aeroride.core.quasistatic",
+    "example_car_path": "aeroride.io",
+    "iso8608": "aeroride.core.road",
+    "linearise": "aeroride.core.linear",
+    "load_car": "aeroride.io",
+    "load_circuits": "aeroride.io.circuits",
+    "modes": "aeroride.core.modes",
+    "parse_circuit": "aeroride.io.circuits",
+    "profile_psd": "aeroride.core.road",
+    "replace_path": "aeroride.core.car",
+    "response": "aeroride.core.response",
+    "rhpi": "aeroride.core.rhpi",
+    "seed_circuits": "aeroride.io.circuits",
+    "speeds_covering": "aeroride.core.analysis",
+    "sweep": "aeroride.core.quasistatic",
+}
 
-__all__ = [
-    "Aero",
-    "AeroRideError",
-    "AnalysisResult",
-    "Axle",
-    "BumpStop",
-    "Car",
-    "Circuit",
-    "LinearModel",
-    "MeasuredRoad",
-    "ModesResult",
-    "Polynomial2",
-    "ResponseResult",
-    "RhpiResult",
-    "Road",
-    "SpringElement",
-    "SweepResult",
-    "analyze",
-    "default_speeds",
-    "example_car_path",
-    "iso8608",
-    "linearise",
-    "load_car",
-    "load_circuits",
-    "modes",
-    "parse_circuit",
-    "profile_psd",
-    "replace_path",
-    "response",
-    "rhpi",
-    "seed_circuits",
-    "speeds_covering",
-    "sweep",
-]
+__all__ = sorted(_LAZY)
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'aeroride' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_LAZY])

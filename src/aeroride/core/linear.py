@@ -149,7 +149,9 @@ def linearise(sweep: SweepResult) -> LinearModel:
     ds = np.diag(kt) + cdq @ minv_b1
     e = np.broadcast_to(np.diag(ct), (n, 2, 2)).copy()
     with np.errstate(divide="ignore"):
-        tau = np.where(sweep.speed > 0, car.wheelbase / np.where(sweep.speed > 0, sweep.speed, 1), np.inf)
+        tau = np.where(
+            sweep.speed > 0, car.wheelbase / np.where(sweep.speed > 0, sweep.speed, 1), np.inf
+        )
     return LinearModel(
         sweep=sweep,
         M=np.array(mm),

@@ -31,7 +31,7 @@ class EquilibriumError(AeroRideError):
 
 def default_speeds(v_max_kph: float = 230.0, step_kph: float = 5.0) -> np.ndarray:
     """The seed's grid: 0 to v_max in steps of 5 km/h, returned in m/s."""
-    n = int(round(v_max_kph / step_kph))
+    n = round(v_max_kph / step_kph)
     return np.linspace(0.0, n * step_kph, n + 1) * KPH
 
 
@@ -52,14 +52,12 @@ def _state(car: Car, s: np.ndarray, q: np.ndarray):
     qs = q * car.aero.reference_area
     fa = np.stack([qs * czf, qs * czr], axis=1)
     # G[n, i, j] = d F_a_i / d h_j
-    g = qs[:, None, None] * np.stack(
-        [np.stack(dczf, axis=-1), np.stack(dczr, axis=-1)], axis=1
-    )
+    g = qs[:, None, None] * np.stack([np.stack(dczf, axis=-1), np.stack(dczr, axis=-1)], axis=1)
     return fs, ks, kt, h, fa, g
 
 
 def _residual_jacobian(car: Car, s: np.ndarray, q: np.ndarray):
-    fs, ks, kt, h, fa, g = _state(car, s, q)
+    fs, ks, kt, _h, fa, g = _state(car, s, q)
     r = fs - fa
     # dR_i/ds_j = K_i delta_ij - G_ij * dh_j/ds_j, dh_j/ds_j = -(1 + K_j/kt_j)
     dh_ds = -(1.0 + ks / kt)
@@ -244,7 +242,7 @@ def sweep(car: Car, speeds=None) -> SweepResult:
         raise ValueError("speeds must be a non-empty, strictly ascending array of values >= 0")
     s, res, ok = solve_equilibrium(car, speed)
     q = 0.5 * car.aero.air_density * speed**2
-    fs, ks, kt, h, fa, g = _state(car, s, q)
+    fs, ks, kt, h, fa, _g = _state(car, s, q)
     grounded = h.min(axis=1) <= car.ground_clearance
     bad = ~ok & ~np.maximum.accumulate(grounded)
     if bad.any():

@@ -87,7 +87,9 @@ def delayed_sum(h_axle: np.ndarray, freq, tau) -> np.ndarray:
     omega = 2 * np.pi * np.asarray(freq, dtype=float)
     tau = np.asarray(tau, dtype=float)
     finite = np.isfinite(tau)
-    delay = np.where(finite[:, None], np.exp(-1j * omega[None, :] * np.where(finite, tau, 0)[:, None]), 0)
+    delay = np.where(
+        finite[:, None], np.exp(-1j * omega[None, :] * np.where(finite, tau, 0)[:, None]), 0
+    )
     return h_axle[..., 0] + h_axle[..., 1] * delay[:, :, None]
 
 

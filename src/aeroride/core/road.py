@@ -139,7 +139,7 @@ def profile_psd(distance, elevation, *, segment_length: float | None = None) -> 
     dx = float(np.median(np.diff(x)))
     xu = np.arange(x[0], x[-1] + 0.5 * dx, dx)
     zu = np.interp(xu, x, z)
-    nper = len(xu) // 8 if segment_length is None else int(round(segment_length / dx))
+    nper = len(xu) // 8 if segment_length is None else round(segment_length / dx)
     nper = int(min(max(nper, 256), len(xu)))
     n, g = welch(zu, fs=1.0 / dx, nperseg=nper, detrend="linear", scaling="density")
     keep = (n > 0) & (g > 0)

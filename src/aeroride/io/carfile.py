@@ -437,7 +437,7 @@ def _aero(t: _Table) -> tuple[Aero, dict[str, AeromapFit]]:
     href = t.table("ride_height_reference", _RIDE_HEIGHT_REFERENCE_KEYS)
     href_f = href.quantity("front", "length")
     href_r = href.quantity("rear", "length")
-    induced_lever = t.quantity("induced_lever", "length", default=None, positive=True)
+    induced_lever = t.quantity("induced_lever", "length", default=None, nonnegative=True)
 
     sign = t.string("pitch_moment_sign", default="nose-up", example='"nose-up"')
     if sign not in _PITCH_MOMENT_SIGNS:

@@ -1,0 +1,257 @@
+"""Helpers shared by the subcommands: the CAR argument, circuit options, console and tables.
+
+Output goes through a rich :class:`~rich.console.Console`. On a terminal it has colour; when
+stdout is a pipe or a file it degrades to plain text: no escape codes, ASCII table rules, and a
+width large enough that no table is wrapped or truncated.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+from rich import box
+from rich.console import Console
+from rich.measure import Measurement
+from rich.table import Table
+from rich.text import Text
+
+from aeroride.core.car import Car
+from aeroride.core.rhpi import Circuit
+from aeroride.errors import AeroRideError
+from aeroride.io import load_car
+from aeroride.io.circuits import load_circuits, parse_circuit, seed_circuits
+from aeroride.io.units import CarFileError, parse_unit, quantity, ureg
+
+# Table rules in plain ASCII for pipes and files (rich's box.SIMPLE drawn with "-").
+_ASCII_SIMPLE = box.Box("    \n    \n -- \n    \n    \n -- \n    \n    \n", ascii=True)
+_PLAIN_WIDTH = 250  # [characters] console width when stdout is not a terminal
+
+
+class CliError(AeroRideError):
+    """A command-line value is wrong (printed as one line, exit 1)."""
+
+
+# --------------------------------------------------------------------------------------------
+# Console
+
+
+def console() -> Console:
+    """A console on the current stdout: colour on a terminal, plain text otherwise."""
+    file = sys.stdout
+    tty = bool(getattr(file, "isatty", lambda: False)())
+    if tty:
+        return Console(file=file, highlight=False, markup=False, emoji=False)
+    return Console(
+        file=file,
+        highlight=False,
+        markup=False,
+        emoji=False,
+        color_system=None,
+        force_terminal=False,
+        width=_PLAIN_WIDTH,
+        soft_wrap=False,
+    )
+
+
+def table(con: Console, *columns: str, title: str | None = None) -> Table:
+    """A table with right-aligned columns; header "name\\nunit" splits over two lines."""
+    plain = not con.is_terminal
+    t = Table(
+        title=title,
+        title_justify="left",
+        title_style=None if plain else "bold",
+        box=_ASCII_SIMPLE if plain else box.SIMPLE_HEAD,
+        header_style=None if plain else "bold cyan",
+        pad_edge=False,
+        show_edge=False,
+    )
+    for i, name in enumerate(columns):
+        t.add_column(name, justify="left" if i == 0 else "right", no_wrap=True)
+    return t
+
+
+def print_table(con: Console, tbl: Table) -> None:
+    """Print a table at least as wide as it needs (never wrapped or cut)."""
+    need = Measurement.get(con, con.options, tbl).maximum
+    con.print(tbl, width=max(con.width, need), crop=False)
+
+
+def heading(con: Console, text: str) -> None:
+    con.print()
+    con.print(Text(text, style="bold underline" if con.is_terminal else ""))
+
+
+def print_warnings(con: Console, warnings: Iterable[str]) -> None:
+    """Every warning on its own line, prefixed "WARNING:", bold yellow on a terminal."""
+    warnings = list(warnings)
+    if not warnings:
+        con.print(Text("No warnings.", style="green" if con.is_terminal else ""))
+        return
+    for w in warnings:
+        line = Text("WARNING: ", style="bold yellow reverse" if con.is_terminal else "")
+        line.append(w, style="bold yellow" if con.is_terminal else "")
+        con.print(line)
+
+
+def fmt(x, spec: str = ".1f", none: str = "-") -> str:
+    """A number for a table; None, NaN and inf print as ``none``."""
+    if x is None:
+        return none
+    x = float(x)
+    if not math.isfinite(x):
+        return none
+    return format(x, spec)
+
+
+def kph_or_never(speed_ms: float | None) -> str:
+    """A speed [m/s] as "123.4 km/h", or "never"."""
+    return "never" if speed_ms is None else f"{speed_ms * 3.6:.1f} km/h"
+
+
+# --------------------------------------------------------------------------------------------
+# The CAR argument
+
+
+def add_car_argument(parser) -> None:
+    parser.add_argument(
+        "car",
+        nargs="?",
+        metavar="CAR",
+        default=None,
+        help="car file (TOML, docs/car-file.md); default: the built-in F3 example",
+    )
+
+
+def load_car_arg(args) -> Car:
+    """The car named by the CAR argument (the built-in example when absent)."""
+    return load_car(args.car)
+
+
+def car_source(car: Car) -> str:
+    return str(car.meta.get("file", "")) or "(built in)"
+
+
+# --------------------------------------------------------------------------------------------
+# Circuits
+
+
+def add_circuit_arguments(parser) -> None:
+    parser.add_argument(
+        "--circuit",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help='a seed circuit ("circuit 2" or "2") or "NAME=LO-HI" in km/h; repeatable '
+        "(default: all six seed circuits)",
+    )
+    parser.add_argument(
+        "--circuits-file",
+        metavar="CSV",
+        default=None,
+        help="circuits from a CSV file with columns name, v_min_kph, v_max_kph",
+    )
+
+
+def circuits_from_args(args) -> tuple[Circuit, ...]:
+    """The circuits to index: the file's, then each --circuit; all seed circuits if neither.
+
+    A --circuit name is looked up among the file's circuits first, then the seed's.
+    """
+    seed = seed_circuits()
+    from_file = load_circuits(Path(args.circuits_file)) if args.circuits_file else ()
+    chosen = list(from_file)
+    for spec in args.circuit:
+        chosen.append(parse_circuit(spec, known=(*from_file, *seed)))
+    if not chosen:
+        return seed
+    out: dict[str, Circuit] = {}
+    for c in chosen:
+        if c.name in out:
+            old = out[c.name]
+            if (old.v_min, old.v_max) != (c.v_min, c.v_max):
+                raise CliError(
+                    f"circuit {c.name!r} is given twice with different speed windows "
+                    f"({old.v_min * 3.6:.0f}-{old.v_max * 3.6:.0f} and "
+                    f"{c.v_min * 3.6:.0f}-{c.v_max * 3.6:.0f} km/h)"
+                )
+            continue
+        out[c.name] = c
+    return tuple(out.values())
+
+
+# --------------------------------------------------------------------------------------------
+# Output files
+
+
+def write_output(what: str, path, writer, *payload) -> Path:
+    """Write an output file via ``writer(path, *payload)``; an OSError becomes one line."""
+    try:
+        return writer(path, *payload)
+    except OSError as e:
+        raise CliError(f"cannot write the {what} file {path}: {e.strerror or e}") from None
+
+
+# --------------------------------------------------------------------------------------------
+# Values with units on the command line
+
+_SPEEDS = re.compile(r"^\s*(?P<nums>[\d.\s:,+-]*?)\s*(?P<unit>[A-Za-z/].*)?\s*$")
+
+
+def _speed_factor(unit_text: str, option: str) -> float:
+    """Factor from a speed unit to km/h."""
+    try:
+        unit = parse_unit(unit_text, option, "")
+    except CarFileError as e:
+        raise CliError(f"{option}: {e.message}") from None
+    if unit.dimensionality != ureg.parse_units("km/h").dimensionality:
+        raise CliError(f'{option}: "{unit_text}" is not a speed unit (use km/h, m/s or mph)')
+    return float(ureg.Quantity(1.0, unit).to("km/h").magnitude)
+
+
+def parse_speeds(spec: str, option: str = "--speeds") -> np.ndarray:
+    """Speeds [m/s] from "START:STOP:STEP" (STOP included), "START:STOP" (step 5) or a list
+    "0,100,200"; in km/h unless a unit follows ("0:60:2 m/s").
+    """
+    m = _SPEEDS.match(spec)
+    if m is None or not m["nums"].strip():
+        raise CliError(f'{option}: cannot read "{spec}"; expected START:STOP:STEP in km/h')
+    factor = _speed_factor(m["unit"].strip(), option) if m["unit"] else 1.0
+    nums = m["nums"].strip()
+    try:
+        if ":" in nums:
+            parts = [float(x) for x in nums.split(":")]
+            if len(parts) == 2:
+                parts.append(5.0)
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, step = parts
+            if not (start >= 0 and step > 0 and stop >= start):
+                raise CliError(f'{option}: "{spec}": expected 0 <= START <= STOP and STEP > 0')
+            n = int(math.floor((stop - start) / step + 1e-9))
+            values = start + step * np.arange(n + 1)
+        else:
+            values = np.array([float(x) for x in nums.replace(",", " ").split()])
+    except ValueError:
+        raise CliError(
+            f'{option}: cannot read "{spec}"; expected START:STOP:STEP or a list, in km/h'
+        ) from None
+    values = values * factor
+    if values.size == 0 or np.any(values < 0) or np.any(np.diff(values) <= 0):
+        raise CliError(f'{option}: "{spec}": speeds must be >= 0 and strictly ascending')
+    return values / 3.6
+
+
+def parse_length(text: str, option: str) -> float:
+    """A length with its unit ("5 mm") [m], zero or positive."""
+    try:
+        value = quantity(text, "length", option, "")
+    except CarFileError as e:
+        raise CliError(f"{option}: {e.message}") from None
+    if value < 0:
+        raise CliError(f'{option}: must be zero or positive, got "{text}"')
+    return value

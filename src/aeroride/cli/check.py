@@ -1,0 +1,127 @@
+"""``aeroride check [CAR]``: validate a car file and print its derived figures."""
+
+from __future__ import annotations
+
+from aeroride.cli import _common as c
+from aeroride.core.linear import linearise
+from aeroride.core.modes import modes
+from aeroride.core.quasistatic import AXLES, sweep
+
+HELP = "validate a car file and print its derived figures"
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "check",
+        help=HELP,
+        description=HELP + " (wheel rates, loads, masses, frequencies at rest, aeromap).",
+    )
+    c.add_car_argument(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    car = c.load_car_arg(args)
+    con = c.console()
+    rest = sweep(car, [0.0])
+    md = modes(linearise(rest))
+    g = car.gravity
+    loads = car.static_axle_loads
+    total_load = sum(loads)
+    axles = (car.front, car.rear)
+
+    con.print(f"Car: {car.name}")
+    con.print(f"File: {c.car_source(car)}")
+    if car.description:
+        con.print(f"Description: {car.description}")
+
+    t = c.table(con, "per axle", "front", "rear", "unit", title="Axles (both corners summed)")
+    rows = [
+        ("wheel rate, springs only", [a.wheel_rate * 1e-3 for a in axles], ".1f", "N/mm"),
+        ("wheel rate at rest", rest.axle_rate[0] * 1e-3, ".1f", "N/mm"),
+        ("tyre rate", [a.tyre_rate * 1e-3 for a in axles], ".1f", "N/mm"),
+        ("ride rate (springs + tyre)", [a.ride_rate * 1e-3 for a in axles], ".1f", "N/mm"),
+        ("damping at the wheel", [a.damping for a in axles], ".0f", "N*s/m"),
+        ("static load", loads, ".0f", "N"),
+        ("weight distribution", [100 * x / total_load for x in loads], ".1f", "%"),
+        ("unsprung mass", [a.unsprung_mass for a in axles], ".1f", "kg"),
+        ("static ride height", [a.static_ride_height * 1e3 for a in axles], ".1f", "mm"),
+    ]
+    for label, vals, spec, unit in rows:
+        t.add_row(label, *(c.fmt(v, spec) for v in vals), unit)
+    c.print_table(con, t)
+
+    con.print()
+    unsprung = car.front.unsprung_mass + car.rear.unsprung_mass
+    t = c.table(con, "car", "value", "unit", title="Masses and geometry")
+    for label, val, unit in (
+        ("total mass", f"{car.total_mass:.1f}", "kg"),
+        ("sprung mass", f"{car.sprung_mass:.1f}", "kg"),
+        ("unsprung mass", f"{unsprung:.1f}", "kg"),
+        ("total weight", f"{car.total_mass * g:.0f}", "N"),
+        ("pitch inertia", f"{car.pitch_inertia:.0f}", "kg*m^2"),
+        ("wheelbase", f"{car.wheelbase * 1e3:.0f}", "mm"),
+        ("CG to front axle", f"{car.a * 1e3:.0f}", "mm"),
+        ("dynamic index I/(m*a*b)", f"{car.dynamic_index:.3f}", "-"),
+        ("ground clearance", f"{car.ground_clearance * 1e3:.1f}", "mm"),
+    ):
+        t.add_row(label, val, unit)
+    c.print_table(con, t)
+
+    con.print()
+    t = c.table(
+        con,
+        "element",
+        "gap at spring\nmm",
+        "motion ratio\n-",
+        "gap at wheel\nmm",
+        title="Bump stops (travel from rest to contact)",
+    )
+    for name, axle in zip(AXLES, axles, strict=True):
+        for e in axle.springs:
+            kind = "corner springs" if e.count == 2 else "heave element"
+            if e.bump_stop is None:
+                t.add_row(f"{name} {kind}", "none", c.fmt(e.motion_ratio, ".3f"), "-")
+                continue
+            t.add_row(
+                f"{name} {kind}",
+                c.fmt(e.bump_stop_gap * 1e3, ".2f"),
+                c.fmt(e.motion_ratio, ".3f"),
+                c.fmt(e.wheel_gap * 1e3, ".2f"),
+            )
+    c.print_table(con, t)
+
+    con.print()
+    t = c.table(
+        con, "mode", "frequency\nHz", "damping ratio\n-", title="Natural frequencies at rest"
+    )
+    for j, name in enumerate(md.names):
+        t.add_row(name, c.fmt(md.frequency[0, j], ".2f"), c.fmt(md.damping_ratio[0, j], ".3f"))
+    c.print_table(con, t)
+
+    con.print()
+    con.print(
+        f"Aeromap at the static ride heights ({car.front.static_ride_height * 1e3:.1f} / "
+        f"{car.rear.static_ride_height * 1e3:.1f} mm): Cz = {rest.cz[0]:.4f}, "
+        f"Cz*S = {rest.cz[0] * car.aero.reference_area:.4f} m^2, "
+        f"balance = {100 * rest.balance[0]:.2f} % front"
+    )
+    fits = car.meta.get("aeromap_fit") or {}
+    if fits:
+        t = c.table(
+            con, "coefficient", "points", "rms residual", "max residual", title="Aeromap fit"
+        )
+        for name, fit in fits.items():
+            t.add_row(
+                name,
+                str(fit.n_points),
+                c.fmt(fit.rms, ".3g"),
+                c.fmt(fit.max_abs_residual, ".3g"),
+            )
+        c.print_table(con, t)
+
+    con.print()
+    if md.unstable[0]:
+        c.print_warnings(con, ["the linear model is unstable at rest"])
+    con.print(f"OK: {c.car_source(car)} is a valid car file.")
+    return 0

@@ -1,0 +1,474 @@
+"""Figures of the analysis, after the seed paper's Figures 5-14, for any car.
+
+Every function takes result objects (SI inside) and an optional axes, draws in engineering units
+(km/h, mm, N, N/mm, Hz) and returns the :class:`~matplotlib.figure.Figure`. One style throughout:
+the front axle in blues, the rear in oranges/reds; where several speeds are drawn, darker is
+faster (seed Figs. 7 and 9).
+
+matplotlib is imported here and in the report only (the physics core never imports it). Without
+``ax``, a figure is made with pyplot when the caller already uses pyplot (so ``plt.show()`` and
+notebooks work) and as a bare :class:`~matplotlib.figure.Figure` otherwise, which needs no GUI and
+is saved through the Agg canvas (``fig.savefig``) and freed with its last reference.
+
+References
+----------
+The seed paper, "A Road-Holding Index Based on Ride Dynamics for High-Downforce Racing Cars",
+Figures 5, 6, 7, 9, 10, 13 and 14.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+
+import matplotlib as mpl
+import numpy as np
+from matplotlib.figure import Figure
+
+from aeroride.core.quasistatic import AXLES, KPH
+from aeroride.core.response import LIFT_OFF_SHARE
+
+__all__ = [
+    "COLORS",
+    "FIGURES",
+    "STYLE",
+    "aero_coefficients",
+    "all_figures",
+    "axle_rates",
+    "contact_load_psd",
+    "contact_load_rms",
+    "downforce",
+    "frf_magnitude",
+    "modes",
+    "pick_speeds",
+    "rhpi_bars",
+    "ride_heights",
+]
+
+COLORS = {"front": "#1f5fa8", "rear": "#c8501e"}  # one colour family per axle
+CMAPS = {"front": "Blues", "rear": "Oranges"}  # several speeds: darker is faster
+MODE_COLORS = ("#2e7d32", "#6a3d9a", COLORS["front"], COLORS["rear"])  # heave, pitch, hops
+GREY = "#6b6b6b"
+UNSTABLE = "#d62728"
+
+STYLE = {
+    "font.size": 10,
+    "axes.titlesize": 11,
+    "axes.labelsize": 10,
+    "legend.fontsize": 9,
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "axes.grid": True,
+    "grid.alpha": 0.35,
+    "grid.linewidth": 0.6,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "lines.linewidth": 1.8,
+    "legend.frameon": False,
+    "figure.dpi": 100,
+    "savefig.dpi": 150,
+    "svg.fonttype": "none",
+}
+
+SPEED_LABEL = "Speed [km/h]"
+FREQ_LABEL = "Frequency [Hz]"
+
+
+def _styled(fn):
+    """Draw under the package style (rcParams are read when artists are created)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with mpl.rc_context(STYLE):
+            return fn(*args, **kwargs)
+
+    return wrapper
+
+
+def _figure(nrows: int = 1, ncols: int = 1, *, figsize, **kw):
+    """A new figure and its axes array (always 2-D)."""
+    plt = sys.modules.get("matplotlib.pyplot")
+    if plt is not None:
+        fig, axes = plt.subplots(
+            nrows, ncols, figsize=figsize, squeeze=False, layout="constrained", **kw
+        )
+    else:
+        fig = Figure(figsize=figsize, layout="constrained")
+        axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    return fig, axes
+
+
+def _axes(ax, n: int, *, figsize, ncols: int | None = None, **kw):
+    """The caller's axes (one, or a sequence of ``n``) or new ones; returns (fig, list)."""
+    if ax is None:
+        ncols = n if ncols is None else ncols
+        fig, axes = _figure((n + ncols - 1) // ncols, ncols, figsize=figsize, **kw)
+        return fig, list(axes.ravel())[:n]
+    axes = list(np.atleast_1d(np.asarray(ax, dtype=object)).ravel())
+    if len(axes) != n:
+        raise ValueError(f"expected {n} axes, got {len(axes)}")
+    return axes[0].figure, axes
+
+
+def _mark_speed(ax, v_kph, color, label=None, style="--"):
+    if v_kph is not None:
+        ax.axvline(v_kph, color=color, linestyle=style, linewidth=1.1, alpha=0.9, label=label)
+
+
+def _mark_unstable(ax, speed_kph, unstable, label: str | None = "unstable (RHP root)"):
+    """Shade the speeds where the linear model is unstable (each grid speed +- half a step)."""
+    unstable = np.asarray(unstable, bool)
+    if not unstable.any():
+        return
+    v = np.asarray(speed_kph, float)
+    half = np.diff(v).min() / 2 if v.size > 1 else 1.0
+    for k in np.flatnonzero(unstable):
+        ax.axvspan(v[k] - half, v[k] + half, color=UNSTABLE, alpha=0.18, lw=0, label=label)
+        label = None
+
+
+def pick_speeds(speed_kph, valid=None, count: int = 5, speeds_kph=None) -> np.ndarray:
+    """Indices of the grid speeds to draw: nearest to ``speeds_kph`` or ``count`` evenly spaced.
+
+    The default targets are top/count, 2*top/count, ..., top (50 to 250 km/h on a 0-250 grid),
+    skipping speeds where the response is not valid; duplicates are dropped.
+    """
+    v = np.asarray(speed_kph, float)
+    ok = np.ones(v.size, bool) if valid is None else np.asarray(valid, bool)
+    ok = ok & (v > 0)
+    if not ok.any():
+        return np.array([], int)
+    if speeds_kph is None:
+        top = v[ok].max()
+        speeds_kph = np.linspace(top / count, top, count)
+    cand = np.flatnonzero(ok)
+    idx = [cand[np.argmin(np.abs(v[cand] - t))] for t in np.atleast_1d(speeds_kph)]
+    return np.array(sorted(set(idx)), int)
+
+
+def _shades(cmap: str, n: int):
+    cm = mpl.colormaps[cmap]
+    return [cm(x) for x in (np.linspace(0.4, 1.0, n) if n > 1 else [0.85])]
+
+
+# --- quasi-static (seed Figs. 5, 6, 13) --------------------------------------------------------
+
+
+@_styled
+def ride_heights(sweep, ax=None) -> Figure:
+    """Dynamic ride heights, suspension travel and tyre deflection vs speed (seed Fig. 5).
+
+    Three panels, front and rear in each; the bump-stop contact speeds (vertical dashed lines),
+    the ground clearance and the bump-stop gaps at the wheel (dotted) are marked.
+    """
+    fig, axes = _axes(ax, 3, figsize=(12, 4.2))
+    v = sweep.speed_kph
+    car = sweep.car
+    panels = (
+        (sweep.ride_height, "Ride height [mm]", "Dynamic ride height"),
+        (sweep.wheel_travel, "Suspension travel at the wheel [mm]", "Suspension travel"),
+        (sweep.tyre_deflection, "Tyre deflection [mm]", "Tyre deflection"),
+    )
+    contact = sweep.bump_stop_contact_speed
+    for a, (arr, ylabel, title) in zip(axes, panels, strict=True):
+        for i, axle in enumerate(AXLES):
+            a.plot(v, arr[:, i] * 1e3, color=COLORS[axle], label=axle)
+        for i, axle in enumerate(AXLES):
+            c = None if contact[i] is None else contact[i] / KPH
+            lab = None if c is None else f"{axle} bump-stop contact, {c:.0f} km/h"
+            _mark_speed(a, c, COLORS[axle], lab)
+        if sweep.ground_contact_speed is not None:
+            g = sweep.ground_contact_speed / KPH
+            _mark_speed(a, g, "k", f"ground contact, {g:.0f} km/h", style="-")
+        a.set(xlabel=SPEED_LABEL, ylabel=ylabel, title=title)
+        a.set_xlim(v[0], v[-1])
+    axes[0].axhline(
+        car.ground_clearance * 1e3, color=GREY, ls=":", lw=1.2, label="ground clearance"
+    )
+    for i, axle in enumerate(AXLES):
+        e = (car.front, car.rear)[i].springs[0]
+        if e.bump_stop is not None:
+            axes[1].axhline(
+                e.wheel_gap * 1e3,
+                color=COLORS[axle],
+                ls=":",
+                lw=1.2,
+                label=f"{axle} bump-stop gap at the wheel",
+            )
+    for a in axes:
+        a.legend(loc="best")
+    return fig
+
+
+@_styled
+def aero_coefficients(sweep, ax=None) -> Figure:
+    """Downforce coefficient Cz, aero balance (front share) and Cm vs speed (seed Fig. 6).
+
+    Cz is the downforce coefficient on the reference area; Cm the pitch-moment coefficient about
+    the front-axle ground point, nose-up positive (``SweepResult.cm``).
+    """
+    fig, axes = _axes(ax, 3, figsize=(12, 3.8))
+    v = sweep.speed_kph
+    k = "#333333"
+    axes[0].plot(v, sweep.cz, color=k, label="Cz (total)")
+    j = int(np.nanargmax(sweep.cz))
+    axes[0].plot(v[j], sweep.cz[j], "o", color=k, ms=5, label=f"peak at {v[j]:.0f} km/h")
+    axes[0].set(ylabel="Downforce coefficient Cz [-]", title="Downforce coefficient")
+    axes[1].plot(v, sweep.balance * 100, color=COLORS["front"], label="front share of downforce")
+    axes[1].set(ylabel="Aero balance, front [%]", title="Aero balance")
+    axes[2].plot(v, sweep.cm, color=k, label="Cm about the front axle, nose-up +")
+    axes[2].set(ylabel="Pitch-moment coefficient Cm [-]", title="Pitch-moment coefficient")
+    contact = sweep.bump_stop_contact_speed
+    for a in axes:
+        for i, axle in enumerate(AXLES):
+            c = None if contact[i] is None else contact[i] / KPH
+            _mark_speed(a, c, COLORS[axle], None if c is None else f"{axle} bump-stop contact")
+        a.set(xlabel=SPEED_LABEL)
+        a.set_xlim(v[0], v[-1])
+        a.ticklabel_format(axis="y", useOffset=False)
+        a.legend(loc="best")
+    return fig
+
+
+@_styled
+def downforce(sweep, ax=None) -> Figure:
+    """Downforce vs speed: total and on each axle [N]."""
+    fig, (a,) = _axes(ax, 1, figsize=(6.5, 4.2))
+    v = sweep.speed_kph
+    a.plot(v, sweep.downforce, color="#333333", label="total")
+    for i, axle in enumerate(AXLES):
+        a.plot(v, sweep.axle_downforce[:, i], color=COLORS[axle], label=f"{axle} axle")
+    a.set(xlabel=SPEED_LABEL, ylabel="Downforce [N]", title="Downforce")
+    a.set_xlim(v[0], v[-1])
+    a.set_ylim(bottom=0)
+    a.legend(loc="upper left")
+    return fig
+
+
+@_styled
+def axle_rates(sweep, ax=None) -> Figure:
+    """Tangent suspension wheel rate of each axle vs speed, tyre rates for reference (Fig. 13)."""
+    fig, (a,) = _axes(ax, 1, figsize=(6.5, 4.2))
+    v = sweep.speed_kph
+    for i, axle in enumerate(AXLES):
+        a.plot(v, sweep.axle_rate[:, i] * 1e-3, color=COLORS[axle], label=f"{axle} suspension")
+    for i, axle in enumerate(AXLES):
+        a.axhline(
+            sweep.tyre_rate[i] * 1e-3, color=COLORS[axle], ls="--", lw=1.2, label=f"{axle} tyres"
+        )
+    contact = sweep.bump_stop_contact_speed
+    for i, axle in enumerate(AXLES):
+        c = None if contact[i] is None else contact[i] / KPH
+        _mark_speed(a, c, COLORS[axle], None if c is None else f"{axle} bump-stop contact", ":")
+    a.set(
+        xlabel=SPEED_LABEL,
+        ylabel="Axle rate at the wheel [N/mm]",
+        title="Axle stiffness (tangent wheel rate)",
+    )
+    a.set_xlim(v[0], v[-1])
+    a.set_ylim(bottom=0)
+    a.legend(loc="upper left", ncol=2)
+    return fig
+
+
+# --- frequency domain (seed Figs. 7, 9) ---------------------------------------------------------
+
+
+def _per_speed(resp, values, ylabel, title, ax, speeds_kph, count, scale, logy):
+    fig, axes = _axes(ax, 2, figsize=(12, 4.4), sharey=ax is None)
+    v = resp.speed_kph
+    idx = pick_speeds(v, resp.valid, count, speeds_kph)
+    for i, (a, axle) in enumerate(zip(axes, AXLES, strict=True)):
+        for k, c in zip(idx, _shades(CMAPS[axle], idx.size), strict=True):
+            a.plot(resp.freq, values[k, :, i] * scale, color=c, lw=1.5, label=f"{v[k]:.0f} km/h")
+        a.set_xscale("log")
+        if logy:
+            a.set_yscale("log")
+        a.set_xlim(resp.freq[0], resp.freq[-1])
+        a.set(xlabel=FREQ_LABEL, ylabel=ylabel, title=f"{axle.capitalize()} tyre: {title}")
+        a.legend(title="speed (darker: faster)", loc="best")
+        a.tick_params(labelleft=True)
+    return fig
+
+
+@_styled
+def frf_magnitude(resp, ax=None, *, speeds_kph=None, count: int = 5) -> Figure:
+    """Contact-load FRF magnitude |H| [N/mm] vs frequency at several speeds (seed Fig. 7).
+
+    H is the contact-load response to the front road input with the rear input delayed by
+    L/V (seed eq. 7), so the wheelbase filter's notches are visible; log frequency axis.
+    """
+    return _per_speed(
+        resp,
+        np.abs(resp.h),
+        "|H| contact load / road input [N/mm]",
+        "contact-load FRF",
+        ax,
+        speeds_kph,
+        count,
+        1e-3,
+        True,
+    )
+
+
+@_styled
+def contact_load_psd(resp, ax=None, *, speeds_kph=None, count: int = 5) -> Figure:
+    """Contact-load PSD ("inertance" in the seed) [N^2/Hz] vs frequency (seed Fig. 9).
+
+    The FRF squared times the road PSD at that speed (ISO 8608 by default); log-log axes.
+    """
+    return _per_speed(
+        resp, resp.psd, "Contact-load PSD [N²/Hz]", "contact-load PSD", ax, speeds_kph, count, 1.0, True
+    )
+
+
+# --- RMS, RHPI, modes (seed Figs. 10, 14; new) ---------------------------------------------------
+
+
+@_styled
+def contact_load_rms(resp, circuits=(), ax=None, *, lift_off: bool = True) -> Figure:
+    """Contact-load RMS vs speed, front and rear, with the circuits' speed windows (seed Fig. 10).
+
+    The windows are shaded, one row per circuit, in a strip under the curves (the RHPI is the
+    integral of each curve over its window). Speeds where the RMS is not valid (unstable or on
+    the ground) are shaded red. With ``lift_off``, a third of the mean contact load of each axle
+    is drawn dotted: above it the tyre leaves the ground often and the linear model is doubtful.
+
+    ``ax`` is one axes (curves only) or two (curves, window strip).
+    """
+    circuits = tuple(circuits)
+    if ax is None:
+        n = max(len(circuits), 1)
+        fig, axs = _figure(
+            2,
+            1,
+            figsize=(9, 4.6 + 0.28 * n),
+            sharex=True,
+            gridspec_kw={"height_ratios": [4.0, 0.35 + 0.3 * n]},
+        )
+        a, strip = axs[0, 0], axs[1, 0]
+        if not circuits:
+            strip.set_visible(False)
+    else:
+        axes = list(np.atleast_1d(np.asarray(ax, dtype=object)).ravel())
+        a, strip = axes[0], (axes[1] if len(axes) > 1 else None)
+        fig = a.figure
+    v = resp.speed_kph
+    rms = resp.rms
+    for i, axle in enumerate(AXLES):
+        a.plot(v, rms[:, i], color=COLORS[axle], marker="o", ms=2.5, label=f"{axle} tyre RMS")
+    if lift_off:
+        load = resp.linear.sweep.contact_load
+        for i, axle in enumerate(AXLES):
+            a.plot(
+                v,
+                load[:, i] * LIFT_OFF_SHARE,
+                color=COLORS[axle],
+                ls=":",
+                lw=1.2,
+                label=f"{axle}: 1/3 of mean contact load",
+            )
+    _mark_unstable(a, v, ~resp.valid, "no valid RMS (unstable or grounded)")
+    a.set(ylabel="Contact-load RMS [N]", title="Tyre contact-load RMS")
+    a.set_xlim(v[0], v[-1])
+    a.set_ylim(bottom=0)
+    a.legend(loc="upper left", ncol=2)
+    if strip is None or not circuits:
+        a.set_xlabel(SPEED_LABEL)
+        return fig
+    shades = mpl.colormaps["Greys"](np.linspace(0.35, 0.6, len(circuits)))
+    for k, c in enumerate(circuits):
+        lo, hi = c.v_min / KPH, c.v_max / KPH
+        strip.barh(k, hi - lo, left=lo, height=0.7, color=shades[k], label=c.name, gid=c.name)
+        a.axvspan(lo, hi, color=GREY, alpha=0.04, lw=0)
+    strip.set_yticks(range(len(circuits)), [c.name for c in circuits])
+    strip.set_ylim(len(circuits) - 0.5, -0.5)
+    strip.grid(axis="y", visible=False)
+    strip.set(xlabel=SPEED_LABEL)
+    strip.set_title("Circuit speed windows", fontsize=9, loc="left")
+    return fig
+
+
+@_styled
+def rhpi_bars(rhpi, ax=None) -> Figure:
+    """RHPI per circuit, front, rear and average [kN·km/h] as grouped bars (seed Fig. 14).
+
+    The RHPI is the integral of the contact-load RMS over the circuit's window; lower is better.
+    """
+    fig, (a,) = _axes(ax, 1, figsize=(max(6.5, 1.3 * len(rhpi.circuits) + 2.5), 4.2))
+    x = np.arange(len(rhpi.circuits))
+    w = 0.27
+    colors = (COLORS["front"], COLORS["rear"], "#555555")
+    for j, (col, color) in enumerate(zip(rhpi.COLUMNS, colors, strict=True)):
+        bars = a.bar(x + (j - 1) * w, rhpi.index[:, j] * 1e-3, w, color=color, label=col)
+        a.bar_label(bars, fmt="%.0f", fontsize=7, padding=1)
+    a.set_xticks(x, [c.name for c in rhpi.circuits])
+    a.set(ylabel="RHPI [kN·km/h]", title="Road Holding Performance Index (lower is better)")
+    a.grid(axis="x", visible=False)
+    a.legend(loc="lower right", ncol=3)
+    return fig
+
+
+@_styled
+def modes(md, ax=None) -> Figure:
+    """Natural frequencies [Hz] and damping ratios [-] of the four modes vs speed.
+
+    Speeds with a root in the right half plane (unstable: aero divergence or flutter, the
+    onset of porpoising) are shaded red; zero damping is drawn as a line.
+    """
+    fig, axes = _axes(ax, 2, figsize=(12, 4.2))
+    v = md.speed_kph
+    freq = np.where(np.isfinite(md.frequency), md.frequency, np.nan)
+    zeta = np.where(np.isfinite(md.damping_ratio), md.damping_ratio, np.nan)
+    for j, (name, color) in enumerate(zip(md.names, MODE_COLORS, strict=True)):
+        axes[0].plot(v, freq[:, j], color=color, label=name)
+        axes[1].plot(v, zeta[:, j], color=color, label=name)
+    axes[1].axhline(0.0, color="k", lw=0.9)
+    for a in axes:
+        _mark_unstable(a, v, md.unstable)
+        a.set_xlim(v[0], v[-1])
+        a.set_xlabel(SPEED_LABEL)
+        a.legend(loc="best", ncol=2)
+    axes[0].set(ylabel="Undamped natural frequency [Hz]", title="Mode frequencies")
+    axes[0].set_ylim(bottom=0)
+    axes[1].set(ylabel="Damping ratio ζ [-]", title="Mode damping ratios")
+    return fig
+
+
+# --- all of them ---------------------------------------------------------------------------------
+
+FIGURES = {
+    "ride_heights": "Dynamic ride heights, suspension travel and tyre deflection (seed Fig. 5)",
+    "aero_coefficients": "Cz, aero balance and Cm vs speed (seed Fig. 6)",
+    "downforce": "Downforce vs speed",
+    "axle_rates": "Axle stiffness vs speed (seed Fig. 13)",
+    "frf_magnitude": "Contact-load FRF magnitude (seed Fig. 7)",
+    "contact_load_psd": "Contact-load PSD, the seed's inertance (seed Fig. 9)",
+    "contact_load_rms": "Contact-load RMS and circuit windows (seed Fig. 10)",
+    "rhpi_bars": "RHPI per circuit (seed Fig. 14)",
+    "modes": "Mode frequencies and damping ratios",
+}
+
+
+def all_figures(res) -> dict[str, Figure]:
+    """Every figure of an :class:`~aeroride.AnalysisResult`, by name (``FIGURES``' keys)."""
+    return {name: figure(res, name) for name in FIGURES if name != "rhpi_bars" or res.rhpi.circuits}
+
+
+def figure(res, name: str) -> Figure:
+    """One figure of an analysis by its name in ``FIGURES``."""
+    sw, resp = res.sweep, res.response
+    make = {
+        "ride_heights": lambda: ride_heights(sw),
+        "aero_coefficients": lambda: aero_coefficients(sw),
+        "downforce": lambda: downforce(sw),
+        "axle_rates": lambda: axle_rates(sw),
+        "frf_magnitude": lambda: frf_magnitude(resp),
+        "contact_load_psd": lambda: contact_load_psd(resp),
+        "contact_load_rms": lambda: contact_load_rms(resp, res.rhpi.circuits),
+        "rhpi_bars": lambda: rhpi_bars(res.rhpi),
+        "modes": lambda: modes(res.modes),
+    }
+    if name not in make:
+        raise ValueError(f"unknown figure {name!r}; expected one of {', '.join(FIGURES)}")
+    return make[name]()
