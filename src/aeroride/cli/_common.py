@@ -58,8 +58,13 @@ def console() -> Console:
     )
 
 
-def table(con: Console, *columns: str, title: str | None = None) -> Table:
-    """A table with right-aligned columns; header "name\\nunit" splits over two lines."""
+def table(
+    con: Console, *columns: str, title: str | None = None, labels: bool = True
+) -> Table:
+    """A table with right-aligned columns, the first left-aligned if it holds ``labels``.
+
+    A header "name\\nunit" reads over two lines.
+    """
     plain = not con.is_terminal
     t = Table(
         title=title,
@@ -71,7 +76,7 @@ def table(con: Console, *columns: str, title: str | None = None) -> Table:
         show_edge=False,
     )
     for i, name in enumerate(columns):
-        t.add_column(name, justify="left" if i == 0 else "right", no_wrap=True)
+        t.add_column(name, justify="left" if (i == 0 and labels) else "right", no_wrap=True)
     return t
 
 

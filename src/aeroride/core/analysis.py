@@ -32,6 +32,12 @@ class AnalysisResult:
     def warnings(self) -> tuple[str, ...]:
         return self.sweep.warnings + self.response.warnings
 
+    def to_dataframe(self):
+        """Per-speed summary: the sweep joined with the contact-load RMS (pandas, lazily)."""
+        df = self.sweep.to_dataframe()
+        rms = self.response.to_dataframe().drop(columns="speed_kph")
+        return df.join(rms)
+
 
 def speeds_covering(circuits, v_max_kph: float = 230.0, step_kph: float = 5.0) -> np.ndarray:
     """The seed's 5 km/h grid from 0, extended to cover every circuit window [m/s]."""

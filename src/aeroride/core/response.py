@@ -61,9 +61,10 @@ def frf(lin: LinearModel, freq) -> np.ndarray:
     if ok.any():
         cv = lin.Cs[ok] @ vec[ok]  # (m, 2, 8)
         vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8, 2)
-        res = cv[:, :, :, None] * vb[:, None, :, :]  # (m, 2, 8, 2)
+        # residues R_k[i, j] = cv[i, k] * vb[k, j], laid out (m, 8, 4) for one batched matmul
+        res = (cv.transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]).reshape(-1, 8, 4)
         pole = 1.0 / (1j * omega[None, :, None] - lam[ok][:, None, :])  # (m, f, 8)
-        out[ok] = np.einsum("mfk,mikj->mfij", pole, res, optimize=True)
+        out[ok] = (pole @ res).reshape(-1, omega.size, 2, 2)
         out[ok] += lin.Ds[ok][:, None] + 1j * omega[None, :, None, None] * lin.E[ok][:, None]
     if (~ok).any():
         sub = _subset(lin, ~ok)
