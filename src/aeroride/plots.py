@@ -318,7 +318,15 @@ def contact_load_psd(resp, ax=None, *, speeds_kph=None, count: int = 5) -> Figur
     The FRF squared times the road PSD at that speed (ISO 8608 by default); log-log axes.
     """
     return _per_speed(
-        resp, resp.psd, "Contact-load PSD [N²/Hz]", "contact-load PSD", ax, speeds_kph, count, 1.0, True
+        resp,
+        resp.psd,
+        "Contact-load PSD [N²/Hz]",
+        "contact-load PSD",
+        ax,
+        speeds_kph,
+        count,
+        1.0,
+        True,
     )
 
 
@@ -329,8 +337,9 @@ def contact_load_psd(resp, ax=None, *, speeds_kph=None, count: int = 5) -> Figur
 def contact_load_rms(resp, circuits=(), ax=None, *, lift_off: bool = True) -> Figure:
     """Contact-load RMS vs speed, front and rear, with the circuits' speed windows (seed Fig. 10).
 
-    The windows are shaded, one row per circuit, in a strip under the curves (the RHPI is the
-    integral of each curve over its window). Speeds where the RMS is not valid (unstable or on
+    The windows are shaded, one bar per circuit, in a strip under the curves (the RHPI is the
+    integral of each curve over its window); six overlapping windows shaded on the curves
+    themselves would be unreadable. Speeds where the RMS is not valid (unstable or on
     the ground) are shaded red. With ``lift_off``, a third of the mean contact load of each axle
     is drawn dotted: above it the tyre leaves the ground often and the linear model is doubtful.
 
@@ -342,9 +351,9 @@ def contact_load_rms(resp, circuits=(), ax=None, *, lift_off: bool = True) -> Fi
         fig, axs = _figure(
             2,
             1,
-            figsize=(9, 4.6 + 0.28 * n),
+            figsize=(9, 4.4 + 0.22 * n),
             sharex=True,
-            gridspec_kw={"height_ratios": [4.0, 0.35 + 0.3 * n]},
+            gridspec_kw={"height_ratios": [4.4, 0.5 + 0.22 * n]},
         )
         a, strip = axs[0, 0], axs[1, 0]
         if not circuits:
@@ -376,11 +385,12 @@ def contact_load_rms(resp, circuits=(), ax=None, *, lift_off: bool = True) -> Fi
     if strip is None or not circuits:
         a.set_xlabel(SPEED_LABEL)
         return fig
-    shades = mpl.colormaps["Greys"](np.linspace(0.35, 0.6, len(circuits)))
     for k, c in enumerate(circuits):
         lo, hi = c.v_min / KPH, c.v_max / KPH
-        strip.barh(k, hi - lo, left=lo, height=0.7, color=shades[k], label=c.name, gid=c.name)
-        a.axvspan(lo, hi, color=GREY, alpha=0.04, lw=0)
+        strip.barh(k, hi - lo, left=lo, height=0.72, color="#b9b9b9", label=c.name, gid=c.name)
+        strip.text(
+            (lo + hi) / 2, k, f"{lo:.0f}-{hi:.0f} km/h", ha="center", va="center", fontsize=8
+        )
     strip.set_yticks(range(len(circuits)), [c.name for c in circuits])
     strip.set_ylim(len(circuits) - 0.5, -0.5)
     strip.grid(axis="y", visible=False)
@@ -405,7 +415,8 @@ def rhpi_bars(rhpi, ax=None) -> Figure:
     a.set_xticks(x, [c.name for c in rhpi.circuits])
     a.set(ylabel="RHPI [kN·km/h]", title="Road Holding Performance Index (lower is better)")
     a.grid(axis="x", visible=False)
-    a.legend(loc="lower right", ncol=3)
+    a.set_ylim(0, 1.2 * max(float(np.nanmax(rhpi.index)) * 1e-3, 1e-9))
+    a.legend(loc="upper left", ncol=3)
     return fig
 
 
@@ -428,7 +439,11 @@ def modes(md, ax=None) -> Figure:
         _mark_unstable(a, v, md.unstable)
         a.set_xlim(v[0], v[-1])
         a.set_xlabel(SPEED_LABEL)
-        a.legend(loc="best", ncol=2)
+    handles, labels = axes[0].get_legend_handles_labels()
+    if ax is None:
+        fig.legend(handles, labels, loc="outside lower center", ncol=len(labels))
+    else:
+        axes[0].legend(loc="best", ncol=2)
     axes[0].set(ylabel="Undamped natural frequency [Hz]", title="Mode frequencies")
     axes[0].set_ylim(bottom=0)
     axes[1].set(ylabel="Damping ratio ζ [-]", title="Mode damping ratios")

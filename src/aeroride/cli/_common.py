@@ -58,9 +58,7 @@ def console() -> Console:
     )
 
 
-def table(
-    con: Console, *columns: str, title: str | None = None, labels: bool = True
-) -> Table:
+def table(con: Console, *columns: str, title: str | None = None, labels: bool = True) -> Table:
     """A table with right-aligned columns, the first left-aligned if it holds ``labels``.
 
     A header "name\\nunit" reads over two lines.
@@ -82,8 +80,16 @@ def table(
 
 def print_table(con: Console, tbl: Table) -> None:
     """Print a table at least as wide as it needs (never wrapped or cut)."""
-    need = Measurement.get(con, con.options, tbl).maximum
-    con.print(tbl, width=max(con.width, need), crop=False)
+    need = Measurement.get(con, con.options.update_width(10_000), tbl).maximum
+    width = con.width
+    if need <= width:
+        con.print(tbl)
+        return
+    con.width = need  # a narrow terminal wraps the lines rather than rich cutting the numbers
+    try:
+        con.print(tbl, crop=False)
+    finally:
+        con.width = width
 
 
 def heading(con: Console, text: str) -> None:
@@ -100,6 +106,14 @@ def print_warnings(con: Console, warnings: Iterable[str]) -> None:
     for w in warnings:
         line = Text("WARNING: ", style="bold yellow reverse" if con.is_terminal else "")
         line.append(w, style="bold yellow" if con.is_terminal else "")
+        con.print(line)
+
+
+def print_errors(con: Console, errors: Iterable[str]) -> None:
+    """Every error on its own line, prefixed "ERROR:", bold red on a terminal."""
+    for e in errors:
+        line = Text("ERROR: ", style="bold red reverse" if con.is_terminal else "")
+        line.append(e, style="bold red" if con.is_terminal else "")
         con.print(line)
 
 
@@ -237,7 +251,7 @@ def parse_speeds(spec: str, option: str = "--speeds") -> np.ndarray:
             start, stop, step = parts
             if not (start >= 0 and step > 0 and stop >= start):
                 raise CliError(f'{option}: "{spec}": expected 0 <= START <= STOP and STEP > 0')
-            n = int(math.floor((stop - start) / step + 1e-9))
+            n = math.floor((stop - start) / step + 1e-9)
             values = start + step * np.arange(n + 1)
         else:
             values = np.array([float(x) for x in nums.replace(",", " ").split()])

@@ -101,7 +101,9 @@ def run(args) -> int:
     car = c.load_car_arg(args)
     speeds = c.parse_speeds(args.speeds)
     if args.clearance is not None:
-        car = dataclasses.replace(car, ground_clearance=c.parse_length(args.clearance, "--clearance"))
+        car = dataclasses.replace(
+            car, ground_clearance=c.parse_length(args.clearance, "--clearance")
+        )
     sw = sweep(car, speeds)
     con = c.console()
     con.print(f"Car: {car.name}   File: {c.car_source(car)}")

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from aeroride.core.model import mass_matrix
-from aeroride.core.quasistatic import KPH, SweepResult
+from aeroride.core.quasistatic import SweepResult, to_kph
 
 # body points at the axles: (hf, hr) = P @ q
 _SEL_U = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]])
@@ -67,7 +67,7 @@ class LinearModel:
 
     @property
     def speed_kph(self) -> np.ndarray:
-        return self.sweep.speed / KPH
+        return to_kph(self.sweep.speed)
 
     def to_control(self, i: int):
         """python-control ``StateSpace`` at speed index i (inputs: front road, rear road).

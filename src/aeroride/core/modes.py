@@ -17,7 +17,7 @@ from scipy.optimize import linear_sum_assignment
 
 from aeroride.core.linear import LinearModel
 from aeroride.core.model import DOF_NAMES
-from aeroride.core.quasistatic import KPH
+from aeroride.core.quasistatic import to_kph
 
 # a root counts as unstable when its real part exceeds this share of its magnitude
 UNSTABLE_TOL = 1e-9
@@ -37,7 +37,7 @@ class ModesResult:
 
     @property
     def speed_kph(self) -> np.ndarray:
-        return self.speed / KPH
+        return to_kph(self.speed)
 
     @property
     def unstable_kph(self) -> list[float]:

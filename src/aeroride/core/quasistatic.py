@@ -29,6 +29,11 @@ class EquilibriumError(AeroRideError):
     """The quasi-static equilibrium could not be found at some speed."""
 
 
+def to_kph(speed):
+    """Speed [m/s] to km/h, rounded to 1e-9 km/h so grid speeds read as typed (5.0, not 4.99...)."""
+    return np.round(np.asarray(speed, dtype=float) / KPH, 9)
+
+
 def default_speeds(v_max_kph: float = 230.0, step_kph: float = 5.0) -> np.ndarray:
     """The seed's grid: 0 to v_max in steps of 5 km/h, returned in m/s."""
     n = round(v_max_kph / step_kph)
@@ -151,7 +156,7 @@ class SweepResult:
 
     @property
     def speed_kph(self) -> np.ndarray:
-        return self.speed / KPH
+        return to_kph(self.speed)
 
     @property
     def ride_height_drop(self) -> np.ndarray:

@@ -20,7 +20,7 @@ from scipy.integrate import simpson
 
 from aeroride.core.linear import LinearModel
 from aeroride.core.modes import ModesResult, modes
-from aeroride.core.quasistatic import AXLES, KPH
+from aeroride.core.quasistatic import AXLES, KPH, to_kph
 from aeroride.errors import AeroRideError
 
 DEFAULT_BAND = (0.1, 60.0)  # [Hz] seed section 4
@@ -117,7 +117,7 @@ class ResponseResult:
 
     @property
     def speed_kph(self) -> np.ndarray:
-        return self.linear.speed / KPH
+        return to_kph(self.linear.speed)
 
     @property
     def rms(self) -> np.ndarray:

@@ -116,7 +116,34 @@ class MeasuredRoad:
         return self.fit.iso_class
 
 
-def profile_psd(distance, elevation, *, segment_length: float | None = None) -> MeasuredRoad:
+def _octave_smooth(n, g, bands_per_octave: int):
+    """Average a PSD in fractional-octave bands (arithmetic mean of the bins in each band).
+
+    Welch's estimate scatters by its own standard error from bin to bin; the band mean keeps the
+    level and slope and makes the temporal PSD smooth enough for the frequency-grid check.
+    """
+    if bands_per_octave <= 0 or n.size < 2:
+        return n, g
+    edges = n[0] * 2.0 ** (
+        np.arange(0, np.log2(n[-1] / n[0]) * bands_per_octave + 2) / bands_per_octave
+    )
+    idx = np.clip(np.searchsorted(edges, n, side="right") - 1, 0, edges.size - 2)
+    count = np.bincount(idx, minlength=edges.size - 1)
+    filled = count > 0
+    g_mean = np.bincount(idx, weights=g, minlength=edges.size - 1)[filled] / count[filled]
+    n_mean = np.exp(
+        np.bincount(idx, weights=np.log(n), minlength=edges.size - 1)[filled] / count[filled]
+    )
+    return n_mean, g_mean
+
+
+def profile_psd(
+    distance,
+    elevation,
+    *,
+    segment_length: float | None = None,
+    bands_per_octave: int = 12,
+) -> MeasuredRoad:
     """Spatial PSD of a measured profile by Welch's method (scipy.signal.welch).
 
     Parameters
@@ -125,6 +152,8 @@ def profile_psd(distance, elevation, *, segment_length: float | None = None) -> 
     elevation : array [m]
     segment_length : float, optional
         Welch segment length [m]; default an eighth of the record (at least 256 samples).
+    bands_per_octave : int
+        The Welch PSD is averaged in bands of this many per octave (0: no smoothing).
     """
     from scipy.signal import welch
 
@@ -143,7 +172,7 @@ def profile_psd(distance, elevation, *, segment_length: float | None = None) -> 
     nper = int(min(max(nper, 256), len(xu)))
     n, g = welch(zu, fs=1.0 / dx, nperseg=nper, detrend="linear", scaling="density")
     keep = (n > 0) & (g > 0)
-    n, g = n[keep], g[keep]
+    n, g = _octave_smooth(n[keep], g[keep], bands_per_octave)
     # least-squares power law in log-log: log g = log Gd0 - w log(n/n0)
     w, logc = np.polyfit(np.log(n / N0), np.log(g), 1)
     fit = Road(level=float(np.exp(logc)), waviness=float(-w), name="power-law fit")

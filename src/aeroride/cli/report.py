@@ -1,0 +1,99 @@
+"""``aeroride report [CAR] --out DIR``: every figure, the JSON and one self-contained HTML page.
+
+The car is loaded and analysed before anything is written, so a car file with an error fails
+with one line and leaves no report directory behind; the report itself is written into a
+temporary directory next to DIR and swapped in at the end (:mod:`aeroride.report`).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+from aeroride.cli import _common as c
+from aeroride.core.analysis import analyze
+from aeroride.core.response import DEFAULT_BAND
+from aeroride.core.road import iso8608
+
+HELP = "write every figure, the analysis JSON and a self-contained HTML report"
+DEFAULT_OUT = "aeroride-report"
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "report",
+        help=HELP,
+        description=HELP + " (seed Figs. 5-14). DIR is replaced as a whole if it holds a "
+        "previous report; any other non-empty directory is refused.",
+    )
+    c.add_car_argument(p)
+    p.add_argument(
+        "--out",
+        "-o",
+        metavar="DIR",
+        default=DEFAULT_OUT,
+        help=f"report directory (default: ./{DEFAULT_OUT})",
+    )
+    c.add_circuit_arguments(p)
+    p.add_argument(
+        "--road-class",
+        default="C",
+        metavar="C",
+        help="ISO 8608 road class A-H at its geometric-mean level (default C, the seed's)",
+    )
+    p.add_argument(
+        "--speeds",
+        metavar="START:STOP:STEP",
+        default=None,
+        help="speed grid in km/h (default 0 to 230 km/h, or the fastest circuit, every 5 km/h)",
+    )
+    p.set_defaults(func=run)
+
+
+def _progress() -> Progress:
+    err = Console(file=sys.stderr)
+    return Progress(
+        TextColumn("{task.description:<34}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TimeElapsedColumn(),
+        console=err,
+        transient=True,
+        disable=not err.is_terminal,
+    )
+
+
+def run(args) -> int:
+    from aeroride import report  # matplotlib is imported only by the command that needs it
+
+    try:
+        road = iso8608(args.road_class)
+    except ValueError:
+        raise c.CliError(
+            f"--road-class: unknown ISO 8608 road class {args.road_class!r}; use one of A-H"
+        ) from None
+    speeds = c.parse_speeds(args.speeds) if args.speeds else None
+    out = Path(args.out)
+    report.check_target(out.absolute())  # fail before the analysis, not after
+    with _progress() as bar:
+        task = bar.add_task("loading the car", total=None)
+        car = c.load_car_arg(args)
+        circuits = c.circuits_from_args(args)
+        bar.update(task, description="analysing")
+        res = analyze(car, circuits, road=road, speeds=speeds, band=DEFAULT_BAND)
+        total = len(report.figure_names(res)) + 2
+        bar.update(task, description="writing the report", total=total, completed=0)
+
+        def step(msg: str) -> None:
+            bar.update(task, advance=1, description=msg)
+
+        path = report.write_report(res, out, progress=step)
+    con = c.console()
+    if res.warnings:
+        c.print_warnings(con, res.warnings)
+    con.print(f"Report written to {path.parent}")
+    con.print(f"Open {path}")
+    return 0

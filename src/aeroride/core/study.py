@@ -1,0 +1,715 @@
+"""Setup studies: designs over car-file keys and the evaluation of many cars (seed section 5).
+
+A study evaluates many setups of one car with the method of :func:`aeroride.core.analysis.analyze`
+(sweep, linearisation, contact-load response on a converged frequency grid, RHPI per circuit) and
+keeps per setup only what a comparison needs: the contact-load RMS per speed, the RHPI per
+circuit and, optionally, a few quasi-static curves (aero coefficients, axle rates, ride heights).
+No frequency response is kept, so a study of 10 000 setups holds a few MB.
+
+The designs here are plain data: dicts of key -> level. What a key and a level mean (a car-file
+path and a value with its unit) is the business of the edge, :mod:`aeroride.io.variations`; the
+study receives a function ``make_car(setup) -> Car``.
+
+Evaluation
+----------
+Each setup is swept and linearised on its own (:func:`~aeroride.core.quasistatic.sweep`,
+:func:`~aeroride.core.linear.linearise`); then the linear models of a block of setups are stacked
+along the speed axis and their contact-load FRF, PSD and variance are computed in one batch. The
+FRF is the pole-residue form of :func:`aeroride.core.response.frf` written as one real matrix
+product per block (instead of an ``einsum``; the same formula, about 5 times faster); speeds with
+an ill-conditioned eigenvector matrix use :func:`~aeroride.core.response.frf_direct`, as
+``frf`` does. The frequency grid is refined per setup exactly as
+:func:`~aeroride.core.response.response` does it (1025 points, doubled until the RMS of every
+valid speed changes by less than ``rtol``), reusing the points already computed, so every setup
+gets the grid its single analysis would get; RHPI is :func:`aeroride.core.rhpi.rhpi`, circuit by
+circuit. The results equal those of ``analyze`` to rounding.
+
+Large designs are split into chunks evaluated by worker processes
+(:class:`concurrent.futures.ProcessPoolExecutor`) or on a Dask cluster (``scheduler=``, needs
+``dask.distributed``); chunks are submitted a few at a time and their summaries written into the
+result arrays as they come back.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from aeroride.core.car import Car
+from aeroride.core.linear import LinearModel, linearise
+from aeroride.core.modes import UNSTABLE_TOL
+from aeroride.core.quasistatic import AXLES, KPH, sweep
+from aeroride.core.response import _COND_LIMIT, DEFAULT_BAND, ResponseResult, frf_direct
+from aeroride.core.rhpi import Circuit, RhpiResult, rhpi
+from aeroride.core.road import iso8608
+from aeroride.errors import AeroRideError
+
+__all__ = [
+    "StudyResult",
+    "evaluate",
+    "full_factorial",
+    "latin_hypercube",
+    "one_at_a_time",
+    "run_study",
+]
+
+START_POINTS = 1025  # frequency points of the first grid, as response()
+MAX_POINTS = 2**18 + 1
+_BLOCK = 2**17  # (speed, frequency) points of one FRF block: about 17 MB of work arrays
+
+
+class StudyError(AeroRideError):
+    """A study could not be run (no setups, a bad design, a missing scheduler)."""
+
+
+# --------------------------------------------------------------------------------------------
+# Designs
+
+
+def one_at_a_time(levels: Mapping[str, Sequence]) -> list[dict]:
+    """Each level of each key on its own, around the baseline (the empty setup first).
+
+    ``one_at_a_time({"a": [1, 2], "b": [3]})`` is ``[{}, {"a": 1}, {"a": 2}, {"b": 3}]``.
+    """
+    out: list[dict] = [{}]
+    for key, values in levels.items():
+        out.extend({key: v} for v in values)
+    return out
+
+
+def full_factorial(levels: Mapping[str, Sequence]) -> list[dict]:
+    """Every combination of the levels of the keys (the first key varies slowest)."""
+    keys = list(levels)
+    if not keys:
+        return [{}]
+    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*levels.values())]
+
+
+def latin_hypercube(
+    ranges: Mapping[str, tuple[float, float]], n: int, *, seed: int | None = 0
+) -> list[dict]:
+    """A Latin-hypercube sample of ``n`` setups over the ranges ``key -> (low, high)``.
+
+    Uses :class:`scipy.stats.qmc.LatinHypercube` (one stratum per setup in every key), seeded so
+    that a design is reproducible.
+    """
+    from scipy.stats import qmc
+
+    if n < 1:
+        raise StudyError(f"a Latin hypercube needs at least 1 setup, got {n}")
+    if not ranges:
+        raise StudyError("a Latin hypercube needs at least one key with a range")
+    lo = np.array([float(r[0]) for r in ranges.values()])
+    hi = np.array([float(r[1]) for r in ranges.values()])
+    if np.any(~np.isfinite(lo) | ~np.isfinite(hi)) or np.any(hi <= lo):
+        bad = [k for k, r in ranges.items() if not float(r[0]) < float(r[1])]
+        raise StudyError(f"range of {bad[0] if bad else '?'}: expected LOW < HIGH")
+    sample = qmc.LatinHypercube(d=lo.size, seed=seed).random(n)
+    values = qmc.scale(sample, lo, hi)
+    keys = list(ranges)
+    return [dict(zip(keys, map(float, row), strict=True)) for row in values]
+
+
+# --------------------------------------------------------------------------------------------
+# Results
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Summaries of a study, one row per setup. Axis order: setup, then speed or circuit, then
+    axle (front, rear) or RHPI column (front, rear, average).
+
+    Setups that could not be evaluated (no equilibrium, an invalid car, a circuit window without
+    valid RMS) have NaN rows and their reason in ``errors``; setup ``baseline`` is the reference of
+    every change.
+    """
+
+    names: tuple[str, ...]  # (s,) setup names
+    labels: tuple[str, ...]  # (s,) the variations as text
+    groups: tuple[str, ...]  # (s,) family of a one-at-a-time variation ("front ride height")
+    circuits: tuple[Circuit, ...]  # (c,)
+    speed: np.ndarray  # [m/s] (n,)
+    rms: np.ndarray  # [N] (s, n, 2) contact-load RMS, NaN where not valid
+    index: np.ndarray  # [N*km/h] (s, c, 3) RHPI front, rear, average
+    mean: np.ndarray  # [N] (s, c, 3) window-mean RMS
+    frequency_points: np.ndarray  # (s,) points of each setup's converged grid (0: not run)
+    errors: tuple[str, ...]  # (s,) "" when evaluated
+    warnings: tuple[tuple[str, ...], ...]  # (s,) the analysis warnings of each setup
+    cz: np.ndarray | None = None  # [-] (s, n) downforce coefficient
+    czf: np.ndarray | None = None  # [-] (s, n) front axle share of Cz
+    czr: np.ndarray | None = None  # [-] (s, n) rear axle share of Cz
+    axle_rate: np.ndarray | None = None  # [N/m] (s, n, 2) tangent suspension wheel rate
+    ride_height: np.ndarray | None = None  # [m] (s, n, 2) at the axles
+    bump_stop_contact_speed: np.ndarray | None = None  # [m/s] (s, 2), NaN: no contact
+    baseline: int = 0  # row of the reference setup
+
+    COLUMNS = RhpiResult.COLUMNS
+
+    @property
+    def speed_kph(self) -> np.ndarray:
+        return self.speed / KPH
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+    @property
+    def ok(self) -> np.ndarray:
+        """bool (s,): the setup was evaluated."""
+        return np.array([not e for e in self.errors], dtype=bool)
+
+    @property
+    def change(self) -> np.ndarray:
+        """RHPI minus the baseline's [N*km/h] (s, c, 3); negative is better."""
+        return self.index - self.index[self.baseline]
+
+    @property
+    def change_pct(self) -> np.ndarray:
+        """RHPI change from the baseline [%] (s, c, 3)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return 100.0 * self.change / self.index[self.baseline]
+
+    @property
+    def balance(self) -> np.ndarray | None:
+        """Aero balance, front share of downforce [-] (s, n)."""
+        if self.cz is None:
+            return None
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return self.czf / self.cz
+
+    def rank(self, column: str = "average") -> np.ndarray:
+        """Rank of each setup per circuit by RHPI (1 = best, lowest), (s, c) int.
+
+        Setups without a value rank last (in setup order).
+        """
+        j = self.COLUMNS.index(column)
+        values = np.where(np.isfinite(self.index[:, :, j]), self.index[:, :, j], np.inf)
+        order = np.argsort(values, axis=0, kind="stable")
+        ranks = np.empty_like(order)
+        for c in range(order.shape[1]):
+            ranks[order[:, c], c] = np.arange(1, order.shape[0] + 1)
+        return ranks
+
+    def best(self, column: str = "average") -> dict[str, str]:
+        """The best setup's name per circuit."""
+        r = self.rank(column)
+        return {c.name: self.names[int(np.argmin(r[:, i]))] for i, c in enumerate(self.circuits)}
+
+    def to_dataframe(self):
+        """One row per setup and circuit (pandas, imported lazily)."""
+        import pandas as pd
+
+        rows = []
+        rank = self.rank()
+        change, pct = self.change, self.change_pct
+        for s, name in enumerate(self.names):
+            for c, circ in enumerate(self.circuits):
+                row = {"setup": name, "variations": self.labels[s], "circuit": circ.name}
+                for j, col in enumerate(self.COLUMNS):
+                    row[f"rhpi_{col}"] = self.index[s, c, j]
+                for j, col in enumerate(self.COLUMNS):
+                    row[f"change_{col}"] = change[s, c, j]
+                    row[f"change_{col}_pct"] = pct[s, c, j]
+                row["rank"] = int(rank[s, c])
+                row["error"] = self.errors[s]
+                rows.append(row)
+        return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------------------------
+# Evaluation of a block of setups
+
+
+@dataclass
+class _Setup:
+    """One setup during evaluation: its linear model and grid state."""
+
+    lin: LinearModel | None
+    error: str = ""
+    valid: np.ndarray | None = None
+    npts: int = 0
+    var_prev: np.ndarray | None = None
+    var: np.ndarray | None = None
+    h2: np.ndarray | None = None  # (n, f, 2) |H|^2 on the current grid
+    change: float = math.inf
+    done: bool = False
+
+
+def _stack(lins: Sequence[LinearModel]) -> dict[str, np.ndarray]:
+    names = ("M", "C", "K", "B0", "B1", "A", "B", "Cs", "Ds", "E", "tau")
+    return {n: np.concatenate([getattr(lin, n) for lin in lins]) for n in names}
+
+
+def _contact_h2(st: dict[str, np.ndarray], omega: np.ndarray, template: LinearModel) -> np.ndarray:
+    """|H|^2 of the contact-load FRF to the front road, delay applied, (rows, f, 2) [N^2/m^2].
+
+    The pole-residue form of :func:`aeroride.core.response.frf` and the wheelbase delay of
+    :func:`aeroride.core.response.delayed_sum` (seed eq. 7), in real arithmetic.
+    """
+    a = st["A"]
+    rows, nf = a.shape[0], omega.size
+    lam, vec = np.linalg.eig(a)
+    ok = np.linalg.cond(vec) < _COND_LIMIT
+    h_re = np.empty((rows, nf, 2, 2))
+    h_im = np.empty((rows, nf, 2, 2))
+    if ok.any():
+        cv = st["Cs"][ok] @ vec[ok]  # (m, 2, 8)
+        vb = np.linalg.solve(vec[ok], st["B"][ok].astype(complex))  # (m, 8, 2)
+        res = (cv[:, :, :, None] * vb[:, None, :, :]).transpose(0, 2, 1, 3)  # (m, 8, 2, 2)
+        res = res.reshape(res.shape[0], 8, 4)
+        rr, ri = res.real, res.imag
+        w = np.concatenate(
+            [np.concatenate([rr, ri], axis=2), np.concatenate([-ri, rr], axis=2)], axis=1
+        )  # (m, 16, 8)
+        x = -lam[ok].real[:, None, :]  # 1/(jw - lam) = (x - j y)/(x^2 + y^2)
+        y = omega[None, :, None] - lam[ok].imag[:, None, :]
+        den = x * x + y * y
+        p = np.concatenate([x / den, -y / den], axis=2)  # (m, f, 16)
+        hh = p @ w  # (m, f, 8): real parts of the 4 entries, then imaginary parts
+        m = hh.shape[0]
+        h_re[ok] = hh[:, :, :4].reshape(m, nf, 2, 2) + st["Ds"][ok][:, None]
+        h_im[ok] = (
+            hh[:, :, 4:].reshape(m, nf, 2, 2) + omega[None, :, None, None] * st["E"][ok][:, None]
+        )
+    if (~ok).any():
+        sub = {k: v[~ok] for k, v in st.items()}
+        sub_lin = dataclasses.replace(
+            template, **{k: sub[k] for k in ("M", "C", "K", "B0", "B1", "Cs", "Ds", "E")}
+        )
+        hd = frf_direct(sub_lin, omega / (2 * np.pi))
+        h_re[~ok], h_im[~ok] = hd.real, hd.imag
+    tau = st["tau"]
+    finite = np.isfinite(tau)
+    phase = omega[None, :] * np.where(finite, tau, 0.0)[:, None]
+    c = np.where(finite[:, None], np.cos(phase), 0.0)[:, :, None]
+    s = np.where(finite[:, None], -np.sin(phase), 0.0)[:, :, None]
+    # H = H_f + H_r * (c + j s)
+    re = h_re[..., 0] + h_re[..., 1] * c - h_im[..., 1] * s
+    im = h_im[..., 0] + h_im[..., 1] * c + h_re[..., 1] * s
+    return re * re + im * im
+
+
+def _simpson_weights(npts: int, step: float) -> np.ndarray:
+    """Composite Simpson weights of an odd number of uniform points."""
+    w = np.full(npts, 2.0)
+    w[1::2] = 4.0
+    w[0] = w[-1] = 1.0
+    return w * step / 3.0
+
+
+def _grid(band, npts):
+    return np.linspace(band[0], band[1], npts)
+
+
+def _evaluate_block(items: list[_Setup], road, band, rtol) -> None:
+    """Refine the frequency grid of every setup of ``items`` until its RMS converges."""
+    active = [it for it in items if it.lin is not None and not it.error]
+    npts, fresh = START_POINTS, None
+    while active:
+        freq = _grid(band, npts)
+        new = slice(None) if fresh is None else slice(1, None, 2)  # points not computed yet
+        f_new = freq[new]
+        speeds = np.concatenate([it.lin.speed for it in active])
+        st = _stack([it.lin for it in active])
+        rows = speeds.size
+        per_block = max(1, _BLOCK // max(f_new.size, 1))
+        h2 = np.empty((rows, f_new.size, 2))
+        for r0 in range(0, rows, per_block):
+            sl = slice(r0, r0 + per_block)
+            h2[sl] = _contact_h2(
+                {k: v[sl] for k, v in st.items()}, 2 * np.pi * f_new, active[0].lin
+            )
+        weights = _simpson_weights(npts, (band[1] - band[0]) / (npts - 1))
+        r0 = 0
+        still = []
+        for it in active:
+            n = it.lin.speed.size
+            part = h2[r0 : r0 + n]
+            r0 += n
+            if it.h2 is None:
+                full = part
+            else:
+                full = np.empty((n, npts, 2))
+                full[:, 0::2] = it.h2
+                full[:, 1::2] = part
+            g = road.temporal_psd(freq, it.lin.speed)  # (n, f)
+            var = np.einsum("f,nf,nfa->na", weights, g, full)
+            it.h2, it.npts = full, npts
+            if it.var is not None:
+                rms0, rms1 = np.sqrt(it.var), np.sqrt(var)
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    rel = np.where(rms1 > 0, np.abs(rms1 - rms0) / np.where(rms1 > 0, rms1, 1), 0.0)
+                rel = np.where(it.valid[:, None], rel, 0.0)
+                it.change = float(rel.max())
+            it.var_prev, it.var = it.var, var
+            if it.var_prev is not None and it.change < rtol:
+                it.done, it.h2 = True, None
+            elif npts >= MAX_POINTS:
+                k = int(np.unravel_index(np.argmax(rel), rel.shape)[0])
+                it.error = (
+                    f"contact-load RMS not converged on {npts} frequency points: it still "
+                    f"changes by {it.change:.2%} at {it.lin.speed[k] / KPH:.1f} km/h"
+                )
+                it.h2 = None
+            else:
+                still.append(it)
+        active = still
+        fresh = True
+        npts = 2 * npts - 1
+
+
+def _unstable(lin: LinearModel) -> np.ndarray:
+    """Any root in the right half plane, per speed (the criterion of core.modes)."""
+    lam = np.linalg.eigvals(lin.A)
+    return np.any(lam.real > UNSTABLE_TOL * np.maximum(np.abs(lam), 1.0), axis=1)
+
+
+def evaluate(
+    cars: Iterable[Car | BaseException],
+    circuits: Sequence[Circuit] = (),
+    *,
+    road=None,
+    speeds=None,
+    band: tuple[float, float] = DEFAULT_BAND,
+    rtol: float = 1e-3,
+    names: Sequence[str] | None = None,
+    labels: Sequence[str] | None = None,
+    groups: Sequence[str] | None = None,
+    keep_sweep: bool = True,
+    block: int = 8,
+) -> StudyResult:
+    """Evaluate cars in this process, ``block`` setups at a time through the batched FRF.
+
+    Parameters
+    ----------
+    cars : iterable of Car
+        The setups (an exception in place of a car records that setup as failed).
+    circuits : circuits to index.
+    road : Road or MeasuredRoad, default ISO 8608 class C.
+    speeds : array [m/s], default the analysis default covering the circuits
+        (:func:`aeroride.core.analysis.speeds_covering`).
+    band, rtol : as :func:`aeroride.core.analysis.analyze`.
+    names, labels, groups : per setup, for the result (default "setup 0", ...).
+    keep_sweep : keep the quasi-static curves per setup (Cz, axle rates, ride heights).
+    block : setups stacked in one FRF batch.
+    """
+    from aeroride.core.analysis import speeds_covering
+
+    cars = list(cars)
+    circuits = tuple(circuits)
+    road = iso8608("C") if road is None else road
+    speed = speeds_covering(circuits) if speeds is None else np.asarray(speeds, dtype=float)
+    n_s, n_v, n_c = len(cars), speed.size, len(circuits)
+    out = _empty(n_s, n_v, n_c, keep_sweep)
+    for start in range(0, n_s, max(1, block)):
+        part = cars[start : start + block]
+        summaries = _evaluate_cars(part, circuits, road, speed, band, rtol, keep_sweep)
+        _store(out, start, summaries)
+    return _result(out, circuits, speed, names, labels, groups, n_s)
+
+
+def _empty(n_s: int, n_v: int, n_c: int, keep_sweep: bool) -> dict:
+    nan = np.nan
+    out = {
+        "rms": np.full((n_s, n_v, 2), nan),
+        "index": np.full((n_s, n_c, 3), nan),
+        "mean": np.full((n_s, n_c, 3), nan),
+        "frequency_points": np.zeros(n_s, dtype=int),
+        "errors": [""] * n_s,
+        "warnings": [()] * n_s,
+    }
+    if keep_sweep:
+        out.update(
+            cz=np.full((n_s, n_v), nan),
+            czf=np.full((n_s, n_v), nan),
+            czr=np.full((n_s, n_v), nan),
+            axle_rate=np.full((n_s, n_v, 2), nan),
+            ride_height=np.full((n_s, n_v, 2), nan),
+            bump_stop_contact_speed=np.full((n_s, 2), nan),
+        )
+    return out
+
+
+def _store(out: dict, start: int, summaries: list[dict]) -> None:
+    for k, summary in enumerate(summaries):
+        i = start + k
+        for name, value in summary.items():
+            if name in ("errors", "warnings"):
+                out[name][i] = value
+            elif name in out:
+                out[name][i] = value
+
+
+def _result(out, circuits, speed, names, labels, groups, n_s) -> StudyResult:
+    names = tuple(names) if names is not None else tuple(f"setup {i}" for i in range(n_s))
+    labels = tuple(labels) if labels is not None else names
+    groups = tuple(groups) if groups is not None else ("",) * n_s
+    return StudyResult(
+        names=names,
+        labels=labels,
+        groups=groups,
+        circuits=circuits,
+        speed=speed,
+        rms=out["rms"],
+        index=out["index"],
+        mean=out["mean"],
+        frequency_points=out["frequency_points"],
+        errors=tuple(out["errors"]),
+        warnings=tuple(tuple(w) for w in out["warnings"]),
+        cz=out.get("cz"),
+        czf=out.get("czf"),
+        czr=out.get("czr"),
+        axle_rate=out.get("axle_rate"),
+        ride_height=out.get("ride_height"),
+        bump_stop_contact_speed=out.get("bump_stop_contact_speed"),
+    )
+
+
+def _evaluate_cars(cars, circuits, road, speed, band, rtol, keep_sweep) -> list[dict]:
+    """Summaries (a dict per setup) of a block of cars."""
+    items: list[_Setup] = []
+    sweeps = []
+    for car in cars:
+        if isinstance(car, BaseException):
+            items.append(_Setup(None, error=str(car)))
+            sweeps.append(None)
+            continue
+        try:
+            sw = sweep(car, speed)
+        except AeroRideError as err:
+            items.append(_Setup(None, error=str(err)))
+            sweeps.append(None)
+            continue
+        lin = linearise(sw)
+        valid = ~_unstable(lin) & ~np.maximum.accumulate(sw.grounded)
+        items.append(_Setup(lin, valid=valid))
+        sweeps.append(sw)
+    _evaluate_block(items, road, band, rtol)
+    summaries = []
+    for it, sw in zip(items, sweeps, strict=True):
+        summary: dict = {"errors": it.error, "warnings": ()}
+        if sw is not None and keep_sweep:
+            summary.update(
+                cz=sw.cz,
+                czf=sw.czf,
+                czr=sw.czr,
+                axle_rate=sw.axle_rate,
+                ride_height=sw.ride_height,
+                bump_stop_contact_speed=np.array(
+                    [np.nan if v is None else v for v in sw.bump_stop_contact_speed]
+                ),
+            )
+        if it.error or it.lin is None:
+            summaries.append(summary)
+            continue
+        resp = ResponseResult(
+            linear=it.lin,
+            modes=None,
+            road=road,
+            freq=_grid(band, it.npts),
+            h_axle=None,
+            h=None,
+            road_psd=None,
+            psd=None,
+            variance=it.var,
+            grid_change=it.change,
+            valid=it.valid,
+        )
+        warnings = list(sw.warnings)
+        index = np.full((len(circuits), 3), np.nan)
+        mean = np.full((len(circuits), 3), np.nan)
+        for c, circ in enumerate(circuits):
+            try:
+                r = rhpi(resp, (circ,))
+            except AeroRideError as err:
+                warnings.append(str(err))
+                continue
+            index[c], mean[c] = r.index[0], r.mean[0]
+        if not it.valid.all():
+            v = speed[~it.valid] / KPH
+            warnings.append(
+                "no valid contact-load RMS (unstable or on the ground) at "
+                + ", ".join(f"{x:.0f}" for x in v)
+                + " km/h"
+            )
+        summary.update(
+            rms=resp.rms,
+            index=index,
+            mean=mean,
+            frequency_points=it.npts,
+            warnings=tuple(warnings),
+        )
+        summaries.append(summary)
+    return summaries
+
+
+# --------------------------------------------------------------------------------------------
+# Many setups: chunks, worker processes, Dask
+
+
+def _chunk_task(setups, make_car, circuits, road, speed, band, rtol, keep_sweep, block):
+    """Build and evaluate one chunk of setups (runs in a worker)."""
+    cars = []
+    for s in setups:
+        try:
+            cars.append(make_car(s))
+        except AeroRideError as err:
+            cars.append(err)
+    out = []
+    for start in range(0, len(cars), block):
+        out += _evaluate_cars(
+            cars[start : start + block], circuits, road, speed, band, rtol, keep_sweep
+        )
+    return out
+
+
+def _identity(car):
+    return car
+
+
+def run_study(
+    setups: Sequence,
+    make_car: Callable[[object], Car] = _identity,
+    circuits: Sequence[Circuit] = (),
+    *,
+    road=None,
+    speeds=None,
+    band: tuple[float, float] = DEFAULT_BAND,
+    rtol: float = 1e-3,
+    names: Sequence[str] | None = None,
+    labels: Sequence[str] | None = None,
+    groups: Sequence[str] | None = None,
+    workers: int = 1,
+    chunk_size: int | None = None,
+    scheduler=None,
+    progress: Callable[[int, int], None] | None = None,
+    keep_sweep: bool = True,
+    block: int = 8,
+) -> StudyResult:
+    """Evaluate a study: in this process, on worker processes, or on a Dask cluster.
+
+    Parameters
+    ----------
+    setups : sequence
+        The setups, in any form ``make_car`` accepts (Cars by default); picklable for workers.
+    make_car : callable
+        ``make_car(setup) -> Car``; an :class:`~aeroride.errors.AeroRideError` it raises marks
+        that setup as failed. Must be picklable (a module-level function or a partial of one)
+        for worker processes and Dask.
+    circuits, road, speeds, band, rtol, names, labels, groups, keep_sweep, block :
+        As :func:`evaluate`.
+    workers : int
+        Worker processes; 1 evaluates in this process.
+    chunk_size : int, optional
+        Setups per task (default: about 4 tasks per worker, between 1 and 64 setups).
+    scheduler : str or dask.distributed.Client, optional
+        A Dask scheduler address (``"tcp://host:8786"``) or a client; the chunks are mapped over
+        the cluster. Needs ``dask.distributed``.
+    progress : callable, optional
+        ``progress(done, total)`` after each chunk.
+
+    Returns
+    -------
+    StudyResult
+        Identical, setup for setup, whichever path evaluated it.
+    """
+    from aeroride.core.analysis import speeds_covering
+
+    setups = list(setups)
+    n_s = len(setups)
+    if n_s == 0:
+        raise StudyError("the study has no setups")
+    circuits = tuple(circuits)
+    road = iso8608("C") if road is None else road
+    speed = speeds_covering(circuits) if speeds is None else np.asarray(speeds, dtype=float)
+    out = _empty(n_s, speed.size, len(circuits), keep_sweep)
+    parallel = scheduler is not None or workers > 1
+    if chunk_size is None:
+        n_workers = max(workers, 1)
+        chunk_size = min(64, max(1, math.ceil(n_s / (4 * n_workers)))) if parallel else block
+    chunks = [(i, setups[i : i + chunk_size]) for i in range(0, n_s, chunk_size)]
+    args = (make_car, circuits, road, speed, band, rtol, keep_sweep, block)
+    done = 0
+
+    def finished(start, summaries):
+        nonlocal done
+        _store(out, start, summaries)
+        done += len(summaries)
+        if progress is not None:
+            progress(done, n_s)
+
+    if scheduler is not None:
+        _run_dask(scheduler, chunks, args, finished)
+    elif workers > 1:
+        _run_pool(workers, chunks, args, finished)
+    else:
+        for start, chunk in chunks:
+            finished(start, _chunk_task(chunk, *args))
+    return _result(out, circuits, speed, names, labels, groups, n_s)
+
+
+def _run_pool(workers: int, chunks, args, finished) -> None:
+    """Chunks on a process pool, at most ``2 * workers`` in flight (bounded memory)."""
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    ctx = multiprocessing.get_context("spawn" if _threads_started() else None)
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        pending = {}
+        todo = iter(chunks)
+        for start, chunk in itertools.islice(todo, 2 * workers):
+            pending[pool.submit(_chunk_task, chunk, *args)] = start
+        while pending:
+            ready, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in ready:
+                start = pending.pop(fut)
+                finished(start, fut.result())
+                nxt = next(todo, None)
+                if nxt is not None:
+                    pending[pool.submit(_chunk_task, nxt[1], *args)] = nxt[0]
+
+
+def _threads_started() -> bool:
+    import threading
+
+    return threading.active_count() > 1
+
+
+def _run_dask(scheduler, chunks, args, finished) -> None:
+    """Chunks on a Dask cluster, results streamed back as they complete."""
+    try:
+        from dask.distributed import Client, as_completed
+    except ImportError:
+        raise StudyError(
+            "--scheduler needs dask.distributed: pip install 'aeroride[dask]' "
+            "(or run without it on the local process pool)"
+        ) from None
+    own = not isinstance(scheduler, Client)
+    try:
+        client = Client(scheduler) if own else scheduler
+    except OSError as err:
+        raise StudyError(f"cannot reach the Dask scheduler {scheduler!r}: {err}") from None
+    try:
+        shared = client.scatter(list(args), broadcast=True)
+        starts = {}
+        futures = []
+        for start, chunk in chunks:
+            fut = client.submit(_chunk_task, chunk, *shared, pure=False)
+            starts[fut.key] = start
+            futures.append(fut)
+        for fut in as_completed(futures):
+            finished(starts[fut.key], fut.result())
+            fut.release()
+    finally:
+        if own:
+            client.close()
+
+
+def axle_names() -> tuple[str, ...]:
+    """The axle order of the arrays: (front, rear)."""
+    return AXLES

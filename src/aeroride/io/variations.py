@@ -1,0 +1,621 @@
+"""Setup variations as data: a car-file key, a value with its unit, applied by rebuilding the car.
+
+A variation names a key of the car file by its dotted path (``docs/car-file.md``) and a value
+written as in the file, or a change of it::
+
+    rear.bump_stop_gap = "8 mm"          set (any unit of the key's dimension)
+    front.spring_rate = "+10 %"          relative: scale by 1.10 ("-5 %" scales by 0.95)
+    aero.balance.c0 = "+0.02"            additive: a leading sign means a change
+    front.static_ride_height = "-1 mm"   additive, with a unit
+    aero.downforce.f = "=-0.012 /mm"     a leading "=" sets a negative value
+    front.bump_stop.force = "+20 %"      a list: every entry scaled
+    front.bump_stop.force[3] = "600 N"   one entry of a list
+    *.spring_rate = "+20 %"              "*" stands for every table of a level that has the key
+    aero.balance_shift = "+0.02"         the front share of downforce moved at constant total
+
+The variation is applied to a deep copy of the car's parsed document (``car.meta["document"]``)
+and the car is rebuilt with :func:`aeroride.io.carfile.car_from_dict`, so every check and every
+error message of the car file applies unchanged; the original car is never touched. Errors are
+:class:`~aeroride.io.units.CarFileError` naming the file and the key, with the nearest valid key
+for a misspelt one.
+
+``aero.balance_shift`` is not a car-file key: it moves the aero balance by the given front share
+at every ride height without changing the total downforce. With a ``balance`` polynomial it adds
+to ``balance.c0`` (CzF = balance*Cz, so Cz is untouched); with a ``pitch_moment`` polynomial it
+subtracts the shift times the downforce polynomial from the pitch moment, term by term
+(CzR = Cm nose-up, so the rear loses exactly what the front gains; the sign follows
+``pitch_moment_sign``). A car described by an ``aero.map`` grid cannot be shifted this way.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import re
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pint
+
+from aeroride.core.car import Car
+from aeroride.io.carfile import car_from_dict
+from aeroride.io.units import CarFileError, parse_unit, ureg
+
+__all__ = [
+    "BALANCE_SHIFT",
+    "SEED_STEPS",
+    "Setup",
+    "Variation",
+    "apply_variations",
+    "build_car",
+    "format_quantity",
+    "parse_variation",
+    "seed_preset",
+    "vary",
+]
+
+BALANCE_SHIFT = "aero.balance_shift"
+"""The pseudo-key that moves the aero balance at constant total downforce."""
+
+SEED_STEPS = {
+    "ride_height": "2 mm",
+    "bump_stop_gap": "1 mm",
+    "balance": 0.02,
+    "spring_rate": 20.0,
+}
+"""Default step sizes of :func:`seed_preset`: ride height, bump-stop gap (at the spring), aero
+balance (front share of downforce) and the spring-rate scaling of the soft/stiff setups [%]."""
+
+_NUMBER = re.compile(r"\s*([+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?)\s*(.*?)\s*$", re.S)
+_INDEX = re.compile(r"^(?P<name>[^\[\]]+)\[(?P<index>\d+)\]$")
+
+
+@dataclass(frozen=True)
+class Variation:
+    """One change of a car-file key.
+
+    ``kind`` is ``"set"`` (the value replaces the key's value), ``"scale"`` (the value is a
+    factor, from a per-cent change) or ``"add"`` (the value is added, in the key's unit).
+    ``amount`` is the parsed value: the TOML value to set, the factor, or the increment as a
+    ``(magnitude, unit text)`` pair (unit text "" for a bare number).
+    """
+
+    key: str  # dotted car-file path, "rear.bump_stop_gap"
+    text: str  # the value as the user wrote it, "+10 %"
+    kind: str  # "set", "scale" or "add"
+    amount: object
+
+    def __str__(self) -> str:
+        return f"{self.key} = {self.text}"
+
+
+@dataclass(frozen=True)
+class Setup:
+    """A named setup: a set of variations applied together to the baseline (none: the baseline)."""
+
+    name: str
+    variations: tuple[Variation, ...] = ()
+    group: str = ""  # the family of a one-at-a-time study ("front ride height"), for figures
+    levels: Mapping[str, float] = field(default_factory=dict, compare=False)  # design levels
+
+    @property
+    def label(self) -> str:
+        """The variations as text, "front.spring_rate = +10 %; ..." ("baseline" if none)."""
+        return "; ".join(str(v) for v in self.variations) or "baseline"
+
+
+def _describe(value) -> str:
+    if isinstance(value, str):
+        return f'"{value}"'
+    return repr(value)
+
+
+def parse_variation(key: str, value, file: str | Path = "<variation>") -> Variation:
+    """Parse one variation.
+
+    Parameters
+    ----------
+    key : str
+        Dotted car-file path (``"front.spring_rate"``, ``"front.bump_stop.force[2]"``,
+        ``"*.spring_rate"``, ``"aero.balance_shift"``).
+    value : str, int, float or list
+        ``"8 mm"`` (set), ``"+10 %"``/``"-5%"`` (relative), ``"+0.02"``/``"-1 mm"`` (additive),
+        ``"=-0.012 /mm"`` (set a negative value), ``"x1.2"`` (scale), a bare number or a list
+        (set).
+
+    Raises
+    ------
+    CarFileError
+        If the key is empty or malformed, or the value cannot be read.
+    """
+    key = key.strip()
+    segments = key.split(".")
+    if not key or any(not s.strip() for s in segments):
+        raise CarFileError(
+            file, key or None, "expected a dotted car-file key such as front.spring_rate"
+        )
+    if isinstance(value, bool):
+        raise CarFileError(file, key, f"cannot vary a key by the boolean {str(value).lower()}")
+    if not isinstance(value, str):
+        if isinstance(value, int | float) and not math.isfinite(value):
+            raise CarFileError(file, key, f"expected a finite value, got {value}")
+        return Variation(key, repr(value), "set", value)
+    text = value.strip()
+    if not text:
+        raise CarFileError(file, key, 'empty value: give one such as "8 mm", "+10 %" or "+0.02"')
+    if text.endswith("%"):
+        body = text[:-1].strip()
+        if not body or body[0] not in "+-":
+            raise CarFileError(
+                file,
+                key,
+                f'a per-cent change needs its sign ("+{body or "10"} %" or "-{body or "10"} %"), '
+                f"got {_describe(text)}",
+            )
+        try:
+            pct = float(body.replace(" ", ""))
+        except ValueError:
+            raise CarFileError(
+                file, key, f"cannot read the per-cent change {_describe(text)}"
+            ) from None
+        factor = 1.0 + pct / 100.0
+        if not math.isfinite(factor) or factor <= 0:
+            raise CarFileError(
+                file, key, f"a change of {_describe(text)} leaves nothing of the value"
+            )
+        return Variation(key, text, "scale", factor)
+    if text[0] in "xX*" and len(text) > 1:
+        try:
+            factor = float(text[1:].strip())
+        except ValueError:
+            raise CarFileError(file, key, f"cannot read the factor {_describe(text)}") from None
+        if not math.isfinite(factor) or factor <= 0:
+            raise CarFileError(file, key, f"a scale factor must be positive, got {_describe(text)}")
+        return Variation(key, text, "scale", factor)
+    if text[0] in "+-":
+        match = _NUMBER.match(text)
+        if match is None:
+            raise CarFileError(file, key, f"cannot read the change {_describe(text)}")
+        magnitude, unit = float(match.group(1)), match.group(2)
+        if unit:
+            parse_unit(unit, file, key)  # fails early on an unknown unit
+        return Variation(key, text, "add", (magnitude, unit))
+    if text[0] == "=":
+        text_set = text[1:].strip()
+        if not text_set:
+            raise CarFileError(file, key, 'nothing after "=": give a value such as "=-0.012 /mm"')
+    else:
+        text_set = text
+    match = _NUMBER.match(text_set)
+    if match is not None and not match.group(2):
+        return Variation(key, text, "set", _bare(match.group(1)))
+    return Variation(key, text, "set", text_set)
+
+
+def _bare(number_text: str) -> int | float:
+    value = float(number_text)
+    return int(value) if re.fullmatch(r"[+-]?\d+", number_text.strip()) else value
+
+
+def vary(key: str, value) -> Variation:
+    """Shorthand for :func:`parse_variation` (``vary("front.spring_rate", "+10 %")``)."""
+    return parse_variation(key, value)
+
+
+# --------------------------------------------------------------------------------------------
+# Applying variations to a document
+
+
+def _keys_hint(name: str, keys: Iterable[str]) -> str:
+    keys = [str(k) for k in keys]
+    close = difflib.get_close_matches(name, keys, n=1)
+    if close:
+        return f"did you mean '{close[0]}'?"
+    return "the table has: " + ", ".join(keys) if keys else "the table is empty"
+
+
+def _split(segment: str) -> tuple[str, int | None]:
+    m = _INDEX.match(segment)
+    if m:
+        return m["name"], int(m["index"])
+    return segment, None
+
+
+def _expand(doc: dict, key: str, file: str) -> list[str]:
+    """Concrete keys for a key with "*" segments (the key itself without)."""
+    segments = key.split(".")
+    if "*" not in segments:
+        return [key]
+    paths = [[]]
+    for i, seg in enumerate(segments):
+        nxt = []
+        for p in paths:
+            node = _get(doc, p)
+            if seg == "*":
+                if isinstance(node, dict):
+                    nxt.extend([*p, str(k)] for k, v in node.items() if isinstance(v, dict))
+            else:
+                nxt.append([*p, seg])
+        paths = nxt
+        if i == len(segments) - 1:
+            paths = [p for p in paths if _has(doc, p)]
+    if not paths:
+        raise CarFileError(file, key, "no key of the car file matches")
+    return [".".join(p) for p in paths]
+
+
+def _get(doc, path):
+    node = doc
+    for seg in path:
+        if not isinstance(node, dict):
+            return None
+        name, idx = _split(seg)
+        node = node.get(name)
+        if idx is not None:
+            node = node[idx] if isinstance(node, list) and idx < len(node) else None
+    return node
+
+
+def _has(doc, path) -> bool:
+    node = doc
+    for seg in path:
+        name, idx = _split(seg)
+        if not isinstance(node, dict) or name not in node:
+            return False
+        node = node[name]
+        if idx is not None:
+            if not isinstance(node, list) or idx >= len(node):
+                return False
+            node = node[idx]
+    return True
+
+
+def _probe_unknown(doc: dict, parent_path: list[str], name: str, file: str) -> None:
+    """Raise the car file's own "unknown key" error if ``name`` is not a key of that table."""
+    probe = copy.deepcopy(doc)
+    node = probe
+    for seg in parent_path:
+        node = node[seg]
+    node[name] = "0"
+    dotted = ".".join([*parent_path, name])
+    try:
+        car_from_dict(probe, file)
+    except CarFileError as err:
+        if err.key == dotted and err.message.startswith("unknown key"):
+            raise
+    return None
+
+
+def format_quantity(magnitude: float, unit: str) -> str:
+    """A value as the car file writes it: ``format_quantity(8.0, "mm") == "8 mm"``."""
+    text = f"{magnitude:.12g}"
+    if not unit:
+        return text
+    return f"{text} {unit}"
+
+
+def _changed(current, var: Variation, file: str, key: str):
+    """The new value of one scalar entry under a scale or add variation."""
+    if isinstance(current, bool) or not isinstance(current, int | float | str):
+        raise CarFileError(
+            file,
+            key,
+            f"cannot change {'a table' if isinstance(current, dict) else 'this value'} "
+            f"by {_describe(var.text)}; name one of its keys",
+        )
+    if isinstance(current, int | float):
+        if var.kind == "scale":
+            return float(current) * var.amount
+        magnitude, unit = var.amount
+        if unit:
+            raise CarFileError(
+                file,
+                key,
+                f"is a bare number ({current}); add a bare number, not {_describe(var.text)}",
+            )
+        return float(current) + magnitude
+    match = _NUMBER.match(current)
+    if match is None or not match.group(2):
+        raise CarFileError(
+            file, key, f"cannot change the value {_describe(current)} by {_describe(var.text)}"
+        )
+    mag, unit = float(match.group(1)), match.group(2)
+    if var.kind == "scale":
+        return format_quantity(mag * var.amount, unit)
+    d_mag, d_unit = var.amount
+    if not d_unit:
+        if d_mag == 0:
+            return current
+        raise CarFileError(
+            file,
+            key,
+            f"the value {_describe(current)} has a unit: write the change with one, "
+            f'such as "{var.text} {unit}"',
+        )
+    u_cur = parse_unit(unit, file, key)
+    u_add = parse_unit(d_unit, file, key)
+    try:
+        delta = ureg.Quantity(d_mag, u_add).to(u_cur).magnitude
+    except pint.errors.DimensionalityError:
+        raise CarFileError(
+            file,
+            key,
+            f"cannot add {_describe(var.text)} to {_describe(current)}: the units differ "
+            "in dimension",
+        ) from None
+    return format_quantity(mag + float(delta), unit)
+
+
+def _apply_one(doc: dict, var: Variation, file: str) -> None:
+    """Apply one variation to ``doc`` in place (``doc`` is the caller's private copy)."""
+    if var.key == BALANCE_SHIFT:
+        _shift_balance(doc, var, file)
+        return
+    for key in _expand(doc, var.key, file):
+        _apply_path(doc, key, var, file)
+
+
+def _apply_path(doc: dict, key: str, var: Variation, file: str) -> None:
+    segments = key.split(".")
+    node = doc
+    walked: list[str] = []
+    for seg in segments[:-1]:
+        name, idx = _split(seg)
+        if not isinstance(node, dict):
+            raise CarFileError(file, ".".join(walked), "is a value, not a table")
+        if name not in node:
+            _probe_unknown(doc, walked, name, file)
+            raise CarFileError(
+                file,
+                ".".join([*walked, name]),
+                f"no such table in the car file; {_keys_hint(name, node)}",
+            )
+        node = node[name]
+        walked.append(name)
+        if idx is not None:
+            if not isinstance(node, list) or idx >= len(node):
+                raise CarFileError(file, ".".join(walked), f"has no entry [{idx}]")
+            node = node[idx]
+            walked[-1] = f"{name}[{idx}]"
+    if not isinstance(node, dict):
+        raise CarFileError(file, ".".join(walked), "is a value, not a table")
+    name, idx = _split(segments[-1])
+    if name not in node:
+        _probe_unknown(doc, walked, name, file)
+        if var.kind != "set" or idx is not None:
+            raise CarFileError(
+                file,
+                key,
+                f"is not given in the car file, so it cannot be changed by "
+                f"{_describe(var.text)}; set it with a value instead",
+            )
+        node[name] = var.amount
+        return
+    if idx is not None:
+        seq = node[name]
+        if not isinstance(seq, list) or idx >= len(seq):
+            raise CarFileError(
+                file,
+                key,
+                f"has no entry [{idx}]"
+                + (f" (it has {len(seq)})" if isinstance(seq, list) else ""),
+            )
+        seq[idx] = var.amount if var.kind == "set" else _changed(seq[idx], var, file, key)
+        return
+    current = node[name]
+    if var.kind == "set":
+        if (
+            isinstance(current, int | float)
+            and not isinstance(current, bool)
+            and isinstance(var.amount, str)
+        ):
+            raise CarFileError(
+                file,
+                key,
+                f"is a bare number (dimensionless, now {current}); got {_describe(var.amount)}",
+            )
+        node[name] = var.amount
+    elif isinstance(current, list):
+        if var.kind == "add":
+            raise CarFileError(
+                file,
+                key,
+                f'is a list: scale it ("+10 %") or change one entry ({key}[1]), '
+                f"adding {_describe(var.text)} to every entry is ambiguous",
+            )
+        node[name] = [_changed(v, var, file, f"{key}[{i}]") for i, v in enumerate(current)]
+    else:
+        node[name] = _changed(current, var, file, key)
+
+
+def _shift_balance(doc: dict, var: Variation, file: str) -> None:
+    """Move the front share of downforce by ``var`` at constant total downforce."""
+    if var.kind != "add" or var.amount[1]:
+        raise CarFileError(
+            file,
+            var.key,
+            f'expected a change of the front share such as "+0.02", got {_describe(var.text)}',
+        )
+    delta = var.amount[0]
+    aero = doc.get("aero")
+    if not isinstance(aero, dict):
+        raise CarFileError(file, "aero", "missing table [aero]")
+    if "balance" in aero:
+        _apply_path(
+            doc, "aero.balance.c0", Variation("aero.balance.c0", var.text, "add", (delta, "")), file
+        )
+        return
+    if "pitch_moment" in aero and "downforce" in aero:
+        cz, cm = aero["downforce"], aero["pitch_moment"]
+        if not isinstance(cz, dict) or not isinstance(cm, dict):
+            raise CarFileError(file, "aero.pitch_moment", "expected polynomial tables")
+        # CzF = Cz - Cm (Cm nose-up): moving delta*Cz to the front lowers Cm by delta*Cz
+        sign = -1.0 if aero.get("pitch_moment_sign", "nose-up") == "nose-up" else 1.0
+        for term, cz_value in cz.items():
+            cz_num = _term_number(cz_value, file, f"aero.downforce.{term}")
+            if cz_num is None:
+                continue
+            mag, unit = cz_num
+            if term in cm:
+                change = Variation(
+                    f"aero.pitch_moment.{term}", var.text, "add", (sign * delta * mag, unit)
+                )
+                _apply_path(doc, change.key, change, file)
+            else:
+                cm[term] = format_quantity(sign * delta * mag, unit) if unit else sign * delta * mag
+        return
+    raise CarFileError(
+        file,
+        var.key,
+        "needs aero.balance or aero.pitch_moment polynomials (a car with an aero.map "
+        "grid cannot have its balance shifted; vary its map instead)",
+    )
+
+
+def _term_number(value, file: str, key: str):
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int | float):
+        return float(value), ""
+    if isinstance(value, str):
+        m = _NUMBER.match(value)
+        if m is not None:
+            return float(m.group(1)), m.group(2)
+    raise CarFileError(file, key, f"cannot read the term {_describe(value)}")
+
+
+def apply_variations(
+    doc: dict, variations: Sequence[Variation], file: str | Path = "<dict>"
+) -> dict:
+    """A modified deep copy of a car-file document (the input is not touched)."""
+    out = copy.deepcopy(doc)
+    for var in variations:
+        _apply_one(out, var, str(file))
+    return out
+
+
+def build_car(car: Car, variations: Sequence[Variation] | Setup, *, name: str | None = None) -> Car:
+    """The car with the variations applied, rebuilt and validated from its document.
+
+    Parameters
+    ----------
+    car : Car
+        A car loaded from a car file (it keeps its document in ``car.meta["document"]``).
+    variations : sequence of Variation, or a Setup
+    name : str, optional
+        The new car's name; default the old name (the document's ``name`` is kept).
+
+    Raises
+    ------
+    CarFileError
+        Naming the file and the key; the message says which variation led to it.
+    """
+    if isinstance(variations, Setup):
+        variations = variations.variations
+    doc = car.meta.get("document")
+    if doc is None:
+        raise CarFileError(
+            car.meta.get("file", "<car>"),
+            None,
+            "the car has no car-file document (car.meta['document']): load it with load_car",
+        )
+    file = str(car.meta.get("file", "<car>"))
+    if not variations:
+        return car
+    new = apply_variations(doc, variations, file)
+    if name is not None:
+        new["name"] = name
+    try:
+        return car_from_dict(new, file)
+    except CarFileError as err:
+        what = "; ".join(str(v) for v in variations)
+        raise CarFileError(
+            err.file, err.key, f"{err.message} (after the variation {what})"
+        ) from None
+
+
+# --------------------------------------------------------------------------------------------
+# The seed's study (seed section 5, Figs. 11-14)
+
+
+def seed_preset(car: Car, steps: Mapping[str, object] | None = None) -> list[Setup]:
+    """The seed's one-at-a-time study around a baseline (Figure 11's columns).
+
+    Baseline; front and rear static ride height up and down; front and rear bump-stop gap up and
+    down; aero balance forward and back at constant total downforce; a soft and a stiff
+    suspension (every spring rate, corner and heave, scaled).
+
+    Parameters
+    ----------
+    car : Car
+        The baseline (its document decides which spring rates exist).
+    steps : mapping, optional
+        Overrides of :data:`SEED_STEPS`: ``ride_height`` and ``bump_stop_gap`` as lengths
+        (``"2 mm"``), ``balance`` as a front share (0.02), ``spring_rate`` in per cent (20).
+    """
+    st = {**SEED_STEPS, **(steps or {})}
+    unknown = set(st) - set(SEED_STEPS)
+    if unknown:
+        raise CarFileError(
+            "<preset seed>",
+            sorted(unknown)[0],
+            f"unknown step; expected one of {', '.join(SEED_STEPS)}",
+        )
+    doc = car.meta.get("document") or {}
+    rh, gap = (
+        _step_text(st["ride_height"], "ride_height"),
+        _step_text(st["bump_stop_gap"], "bump_stop_gap"),
+    )
+    bal, pct = float(st["balance"]), float(st["spring_rate"])
+    setups = [Setup("baseline", group="baseline")]
+    for axle in ("front", "rear"):
+        k = f"{axle}.static_ride_height"
+        setups += [
+            Setup(f"{axle} ride height +{rh}", (vary(k, f"+{rh}"),), f"{axle} ride height"),
+            Setup(f"{axle} ride height -{rh}", (vary(k, f"-{rh}"),), f"{axle} ride height"),
+        ]
+    for axle in ("front", "rear"):
+        if "bump_stop" not in (doc.get(axle) or {}):
+            continue
+        k = f"{axle}.bump_stop_gap"
+        setups += [
+            Setup(f"{axle} bump-stop gap +{gap}", (vary(k, f"+{gap}"),), f"{axle} bump-stop gap"),
+            Setup(f"{axle} bump-stop gap -{gap}", (vary(k, f"-{gap}"),), f"{axle} bump-stop gap"),
+        ]
+    setups += [
+        Setup(
+            f"aero balance +{bal:g} (forward)", (vary(BALANCE_SHIFT, f"+{bal:g}"),), "aero balance"
+        ),
+        Setup(f"aero balance -{bal:g} (back)", (vary(BALANCE_SHIFT, f"-{bal:g}"),), "aero balance"),
+    ]
+    rate_keys = [f"{ax}.spring_rate" for ax in ("front", "rear")]
+    rate_keys += [
+        f"{ax}.heave.spring_rate"
+        for ax in ("front", "rear")
+        if isinstance((doc.get(ax) or {}).get("heave"), dict)
+    ]
+    setups += [
+        Setup(
+            f"soft suspension -{pct:g} %",
+            tuple(vary(k, f"-{pct:g} %") for k in rate_keys),
+            "suspension",
+        ),
+        Setup(
+            f"stiff suspension +{pct:g} %",
+            tuple(vary(k, f"+{pct:g} %") for k in rate_keys),
+            "suspension",
+        ),
+    ]
+    return setups
+
+
+def _step_text(value, what: str) -> str:
+    text = str(value).strip().lstrip("+")
+    m = _NUMBER.match(text)
+    if m is None or not m.group(2):
+        raise CarFileError(
+            "<preset seed>", what, f'expected a length such as "2 mm", got {_describe(value)}'
+        )
+    return text

@@ -1,0 +1,156 @@
+"""Shared fixtures: the built-in F3 example car and a small hand-built linear car.
+
+The hand-built car is made directly from the dataclasses of :mod:`aeroride.core.car` (no loader):
+linear springs, no bump stops, constant Cz and aero balance unless told otherwise, so that every
+quantity of the quasi-static sweep and of the linear model has a closed form.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import aeroride as ar
+from aeroride.core.car import Aero, Axle, BumpStop, Car, Polynomial2, SpringElement
+
+KPH = 1.0 / 3.6  # [m/s] per km/h
+
+# The hand-built car, SI units, per axle unless said otherwise.
+HAND = dict(
+    sprung_mass=500.0,  # [kg]
+    pitch_inertia=600.0,  # [kg*m^2] dynamic index 600 / (500*1.1*1.4) = 1.09
+    wheelbase=2.5,  # [m]
+    a=1.1,  # [m] CG behind the front axle
+    unsprung_mass=(40.0, 44.0),  # [kg] per axle
+    tyre_rate=(3.0e5, 3.4e5),  # [N/m] per axle
+    spring_rate=(9.0e4, 8.0e4),  # [N/m] per corner spring, at the spring
+    motion_ratio=(1.0, 1.0),  # [-]
+    damper_rate=(2500.0, 2800.0),  # [N*s/m] per corner damper, at the damper
+    static_ride_height=(0.040, 0.070),  # [m]
+    cz=3.0,  # [-] constant downforce coefficient (S = 1 m^2)
+    balance=0.4,  # [-] constant front share
+)
+
+
+def make_car(
+    *,
+    sprung_mass: float = HAND["sprung_mass"],
+    pitch_inertia: float | None = HAND["pitch_inertia"],
+    dynamic_index: float | None = None,
+    wheelbase: float = HAND["wheelbase"],
+    a: float = HAND["a"],
+    unsprung_mass=HAND["unsprung_mass"],
+    tyre_rate=HAND["tyre_rate"],
+    tyre_damping=(0.0, 0.0),
+    spring_rate=HAND["spring_rate"],
+    motion_ratio=HAND["motion_ratio"],
+    damper_rate=HAND["damper_rate"],
+    static_ride_height=HAND["static_ride_height"],
+    bump_stop_gap=(0.0, 0.0),
+    bump_stop=(None, None),
+    downforce: Polynomial2 | None = None,
+    balance: Polynomial2 | None = None,
+    ground_clearance: float = 0.0,
+    name: str = "hand-built linear car",
+) -> Car:
+    """A small car from the dataclasses; pairs are (front, rear). ``dynamic_index`` overrides
+    ``pitch_inertia`` with ``dynamic_index * m_s * a * b``."""
+    b = wheelbase - a
+    if dynamic_index is not None:
+        pitch_inertia = dynamic_index * sprung_mass * a * b
+    axles = []
+    for i in range(2):
+        spring = SpringElement(
+            rate=spring_rate[i],
+            motion_ratio=motion_ratio[i],
+            bump_stop_gap=bump_stop_gap[i],
+            bump_stop=bump_stop[i],
+            count=2,
+            damper_rate=damper_rate[i],
+        )
+        axles.append(
+            Axle(
+                unsprung_mass=unsprung_mass[i],
+                tyre_rate=tyre_rate[i],
+                static_ride_height=static_ride_height[i],
+                springs=(spring,),
+                tyre_damping=tyre_damping[i],
+            )
+        )
+    aero = Aero(
+        reference_area=1.0,
+        air_density=1.225,
+        ride_height_reference_front=static_ride_height[0],
+        ride_height_reference_rear=static_ride_height[1],
+        downforce=Polynomial2(c0=HAND["cz"]) if downforce is None else downforce,
+        balance=Polynomial2(c0=HAND["balance"]) if balance is None else balance,
+    )
+    return Car(
+        name=name,
+        sprung_mass=sprung_mass,
+        pitch_inertia=pitch_inertia,
+        wheelbase=wheelbase,
+        cg_to_front_axle=a,
+        front=axles[0],
+        rear=axles[1],
+        aero=aero,
+        ground_clearance=ground_clearance,
+    )
+
+
+def no_aero(car: Car) -> Car:
+    """The same car with Cz = 0 (no aero stiffness, damping or load)."""
+    return dataclasses.replace(car, aero=dataclasses.replace(car.aero, downforce=Polynomial2()))
+
+
+def quarter_car_matrices(m_s, m_u, k, c, k_t):
+    """Quarter car in relative coordinates x = (z_s - z_u, z_u - z_road, dz_s, dz_u).
+
+    Input: road velocity w = dz_road; output: tyre contact-load variation -k_t*(z_u - z_road).
+    Written out by hand from Newton's law (not from the package):
+    m_s dd z_s = -k x1 - c (x3 - x4),  m_u dd z_u = k x1 + c (x3 - x4) - k_t x2.
+    """
+    a = np.array(
+        [
+            [0.0, 0.0, 1.0, -1.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [-k / m_s, 0.0, -c / m_s, c / m_s],
+            [k / m_u, -k_t / m_u, c / m_u, -c / m_u],
+        ]
+    )
+    b = np.array([[0.0], [-1.0], [0.0], [0.0]])
+    c_out = np.array([[0.0, -k_t, 0.0, 0.0]])
+    return a, b, c_out
+
+
+@pytest.fixture(scope="session")
+def example_car() -> Car:
+    return ar.load_car()
+
+
+@pytest.fixture(scope="session")
+def example_sweep(example_car):
+    return ar.sweep(example_car)
+
+
+@pytest.fixture(scope="session")
+def example_linear(example_sweep):
+    return ar.linearise(example_sweep)
+
+
+@pytest.fixture(scope="session")
+def example_response(example_linear):
+    return ar.response(example_linear, ar.iso8608("C"))
+
+
+@pytest.fixture(scope="session")
+def hand_car() -> Car:
+    return make_car()
+
+
+@pytest.fixture(scope="session")
+def bump_stop_table() -> BumpStop:
+    """A progressive bump stop: 0, 200, 800, 1800 N at 0, 2, 4, 6 mm."""
+    return BumpStop(travel=(0.0, 0.002, 0.004, 0.006), force=(0.0, 200.0, 800.0, 1800.0))

@@ -1,0 +1,218 @@
+"""The data behind the figures: what is drawn is the result arrays, in engineering units.
+
+Each figure is checked against the result object it was drawn from (km/h, mm, N, N/mm, Hz), the
+circuits' shaded windows against the circuits, and the layering: the core runs without
+matplotlib. A coarse speed grid keeps the analysis fast.
+"""
+
+import dataclasses
+import io
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+import matplotlib as mpl  # noqa: E402
+from matplotlib.colors import to_rgb  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+import aeroride as ar  # noqa: E402
+from aeroride import plots  # noqa: E402
+
+KPH = 1 / 3.6
+
+
+@pytest.fixture(scope="module")
+def res():
+    circuits = ar.seed_circuits()[:3]
+    return ar.analyze(ar.load_car(), circuits, speeds=np.arange(0.0, 251.0, 25.0) * KPH)
+
+
+def line(ax, label):
+    found = [ln for ln in ax.get_lines() if ln.get_label() == label]
+    assert len(found) == 1, f"no single line {label!r} in {[x.get_label() for x in ax.lines]}"
+    return found[0]
+
+
+def xy(ln):
+    return np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(), float)
+
+
+def test_ride_heights_are_the_sweep_in_mm(res):
+    sw = res.sweep
+    fig = plots.ride_heights(sw)
+    assert isinstance(fig, Figure)
+    rh, travel, tyre = fig.axes[:3]
+    for i, axle in enumerate(("front", "rear")):
+        for ax, arr in ((rh, sw.ride_height), (travel, sw.wheel_travel), (tyre, sw.tyre_deflection)):
+            x, y = xy(line(ax, axle))
+            np.testing.assert_allclose(x, sw.speed / KPH)
+            np.testing.assert_allclose(y, arr[:, i] * 1e3)
+        # the bump-stop contact speed is marked, in km/h, in every panel
+        v = sw.bump_stop_contact_speed[i] / KPH
+        for ax in (rh, travel, tyre):
+            x, _ = xy(line(ax, f"{axle} bump-stop contact, {v:.0f} km/h"))
+            np.testing.assert_allclose(x, v)
+        gap = (sw.car.front, sw.car.rear)[i].springs[0].wheel_gap * 1e3
+        np.testing.assert_allclose(xy(line(travel, f"{axle} bump-stop gap at the wheel"))[1], gap)
+    for ax in (rh, travel, tyre):
+        assert "km/h" in ax.get_xlabel() and "mm" in ax.get_ylabel()
+
+
+def test_aero_coefficients_and_downforce(res):
+    sw = res.sweep
+    cz, bal, cm = plots.aero_coefficients(sw).axes[:3]
+    np.testing.assert_allclose(xy(line(cz, "Cz (total)"))[1], sw.cz)
+    np.testing.assert_allclose(xy(line(bal, "front share of downforce"))[1], sw.balance * 100)
+    np.testing.assert_allclose(xy(line(cm, "Cm about the front axle, nose-up +"))[1], sw.cm)
+    assert "%" in bal.get_ylabel()
+    (ax,) = plots.downforce(sw).axes
+    np.testing.assert_allclose(xy(line(ax, "total"))[1], sw.downforce)
+    np.testing.assert_allclose(xy(line(ax, "front axle"))[1], sw.axle_downforce[:, 0])
+    np.testing.assert_allclose(xy(line(ax, "rear axle"))[1], sw.axle_downforce[:, 1])
+    assert "[N]" in ax.get_ylabel()
+
+
+def test_axle_rates_in_n_per_mm_with_tyre_rates(res):
+    sw = res.sweep
+    (ax,) = plots.axle_rates(sw).axes
+    for i, axle in enumerate(("front", "rear")):
+        np.testing.assert_allclose(
+            xy(line(ax, f"{axle} suspension"))[1], sw.axle_rate[:, i] * 1e-3
+        )
+        np.testing.assert_allclose(xy(line(ax, f"{axle} tyres"))[1], sw.tyre_rate[i] * 1e-3)
+    assert "N/mm" in ax.get_ylabel()
+
+
+@pytest.mark.parametrize("kind", ["frf_magnitude", "contact_load_psd"])
+def test_per_speed_curves_are_the_response_darker_for_faster(res, kind):
+    resp = res.response
+    fig = getattr(plots, kind)(resp)
+    idx = plots.pick_speeds(resp.speed_kph, resp.valid)
+    assert idx.size == 5
+    values = np.abs(resp.h) * 1e-3 if kind == "frf_magnitude" else resp.psd
+    for i, ax in enumerate(fig.axes[:2]):
+        assert ax.get_xscale() == "log"
+        assert "Hz" in ax.get_xlabel()
+        lum = []
+        for k in idx:
+            ln = line(ax, f"{resp.speed_kph[k]:.0f} km/h")
+            x, y = xy(ln)
+            np.testing.assert_allclose(x, resp.freq)
+            np.testing.assert_allclose(y, values[k, :, i])
+            lum.append(sum(to_rgb(ln.get_color())))
+        assert np.all(np.diff(lum) < 0), "faster speeds must be darker"
+
+
+def test_pick_speeds_skips_invalid_and_rest():
+    v = np.arange(0.0, 251.0, 5.0)
+    np.testing.assert_array_equal(v[plots.pick_speeds(v)], [50, 100, 150, 200, 250])
+    valid = v < 200
+    assert v[plots.pick_speeds(v, valid)].max() == 195
+    np.testing.assert_array_equal(v[plots.pick_speeds(v, speeds_kph=[0, 98])], [5, 100])
+
+
+def test_rms_lines_and_circuit_windows(res):
+    resp = res.response
+    fig = plots.contact_load_rms(resp, res.rhpi.circuits)
+    ax, strip = fig.axes[:2]
+    for i, axle in enumerate(("front", "rear")):
+        x, y = xy(line(ax, f"{axle} tyre RMS"))
+        np.testing.assert_allclose(x, resp.speed_kph)
+        np.testing.assert_allclose(y, resp.rms[:, i])
+        np.testing.assert_allclose(
+            xy(line(ax, f"{axle}: 1/3 of mean contact load"))[1],
+            resp.linear.sweep.contact_load[:, i] / 3,
+        )
+    bars = [p for p in strip.patches if isinstance(p, Rectangle) and p.get_gid()]
+    assert [b.get_gid() for b in bars] == [c.name for c in res.rhpi.circuits]
+    for b, c in zip(bars, res.rhpi.circuits, strict=True):
+        assert b.get_x() == pytest.approx(c.v_min / KPH)
+        assert b.get_x() + b.get_width() == pytest.approx(c.v_max / KPH)
+    assert "[N]" in ax.get_ylabel() and "km/h" in strip.get_xlabel()
+
+
+def _spans(ax, color):
+    """(x0, x1) of the axvspan polygons drawn in ``color``."""
+    out = []
+    for p in ax.patches:
+        if p.get_facecolor()[:3] == pytest.approx(to_rgb(color)):
+            xs = p.get_xy()[:, 0] if hasattr(p, "get_xy") else [p.get_x()]
+            out.append((min(xs), max(xs)))
+    return out
+
+
+def test_invalid_speeds_are_marked(res):
+    v = res.response.speed_kph
+    bad = v >= 200
+    resp = dataclasses.replace(res.response, valid=~bad)
+    ax = plots.contact_load_rms(resp).axes[0]
+    spans = _spans(ax, plots.UNSTABLE)
+    assert len(spans) == bad.sum()
+    centres = sorted((a + b) / 2 for a, b in spans)
+    np.testing.assert_allclose(centres, v[bad])
+    md = dataclasses.replace(res.modes, unstable=bad)
+    fig = plots.modes(md)
+    for a in fig.axes[:2]:
+        np.testing.assert_allclose(sorted((x + y) / 2 for x, y in _spans(a, plots.UNSTABLE)), v[bad])
+
+
+def test_rhpi_bars_in_kn_kmh(res):
+    r = res.rhpi
+    (ax,) = plots.rhpi_bars(r).axes
+    bars = [p for p in ax.patches if isinstance(p, Rectangle)]
+    assert len(bars) == 3 * len(r.circuits)
+    heights = np.array([b.get_height() for b in bars]).reshape(3, len(r.circuits)).T
+    np.testing.assert_allclose(heights, r.index * 1e-3)
+    assert [t.get_text() for t in ax.get_xticklabels()] == [c.name for c in r.circuits]
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["front", "rear", "average"]
+
+
+def test_modes_frequency_and_damping(res):
+    md = res.modes
+    f_ax, z_ax = plots.modes(md).axes[:2]
+    for j, name in enumerate(md.names):
+        np.testing.assert_allclose(xy(line(f_ax, name))[1], md.frequency[:, j])
+        np.testing.assert_allclose(xy(line(z_ax, name))[1], md.damping_ratio[:, j])
+    assert "Hz" in f_ax.get_ylabel()
+
+
+def test_caller_axes_are_used(res):
+    fig = Figure()
+    axes = fig.subplots(1, 3)
+    assert plots.ride_heights(res.sweep, ax=axes) is fig
+    ax = Figure().subplots()
+    assert plots.rhpi_bars(res.rhpi, ax=ax) is ax.figure
+    with pytest.raises(ValueError, match="expected 2 axes"):
+        plots.modes(res.modes, ax=ax)
+
+
+def test_every_figure_renders_to_png(res):
+    figs = plots.all_figures(res)
+    assert list(figs) == list(plots.FIGURES)
+    for name, fig in figs.items():
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=40)
+        assert buf.getvalue()[:8] == b"\x89PNG\r\n\x1a\n", name
+        for ax in fig.axes:
+            if ax.get_visible() and ax.has_data():
+                assert ax.get_xlabel() or ax.get_ylabel(), f"{name}: an axes without labels"
+    with pytest.raises(ValueError, match="unknown figure"):
+        plots.figure(res, "nope")
+    assert mpl.get_backend()  # nothing above needed a GUI
+
+
+def test_core_runs_without_matplotlib():
+    code = (
+        "import sys, numpy as np, aeroride as ar\n"
+        "ar.analyze(ar.load_car(), speeds=np.array([0.0, 20.0]))\n"
+        "bad = [m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'rich')]\n"
+        "bad += [m for m in sys.modules if m in ('aeroride.plots', 'aeroride.report')]\n"
+        "assert not [m for m in bad if m.startswith('matplotlib')], bad\n"
+        "assert 'aeroride.plots' not in sys.modules\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)
