@@ -471,7 +471,6 @@ NOT_POSITIVE = [
     ("front.spring_rate", "N/mm"),
     ("aero.reference_area", "m^2"),
     ("aero.air_density", "kg/m^3"),
-    ("aero.induced_lever", "m"),
 ]
 
 
@@ -498,6 +497,7 @@ NEGATIVE = [
     ("front.static_ride_height", "-1 mm"),
     ("chassis.ground_clearance", "-1 mm"),
     ("front.heave.spring_rate", "-1 N/mm"),
+    ("aero.induced_lever", "-1 m"),
 ]
 
 
@@ -513,7 +513,9 @@ def test_zero_is_fine_where_only_negative_is_rejected():
     doc = _edited(doc, "front.static_ride_height", "0 mm")
     doc = _edited(doc, "front.heave.spring_rate", "0 N/mm")  # a heave element of packers only
     doc = _edited(doc, "front.bump_stop_gap", "0 mm")
+    doc = _edited(doc, "aero.induced_lever", "0 m")  # switches the pitch-rate term off
     car = car_from_dict(doc)
+    assert car.induced_lever == 0.0
     assert car.front.springs[0].damper_rate == 0.0
     assert car.front.springs[1].rate == 0.0
 

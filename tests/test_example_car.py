@@ -8,9 +8,9 @@ of it in the tyre; Cz falling above about 150 km/h. The tolerances are the brief
 
 import numpy as np
 import pytest
+from conftest import KPH
 
 import aeroride as ar
-from conftest import KPH
 
 
 def _at(sweep, v_kph):
@@ -65,3 +65,25 @@ def test_every_mode_stable_from_0_to_250_kph(example_car):
     md = ar.modes(ar.linearise(sw))
     assert not md.unstable.any(), md.unstable_kph
     assert np.all(md.eigenvalues.real < 0)
+
+
+def test_static_axle_loads_by_hand(example_car):
+    # f3.toml: 512 kg sprung, a = 1.62 m of L = 2.80 m (b = 1.18 m), 2 x 17 and 2 x 19 kg unsprung
+    g = 9.80665
+    front = 512 * g * 1.18 / 2.80 + 2 * 17 * g
+    rear = 512 * g * 1.62 / 2.80 + 2 * 19 * g
+    np.testing.assert_allclose(example_car.static_axle_loads, (front, rear), rtol=1e-12)
+
+
+def test_aero_coefficients_follow_the_car_file_polynomials(example_sweep):
+    """Cz and balance at the swept ride heights from the f3.toml coefficients, in mm, by hand."""
+    sw = example_sweep
+    dhf = sw.ride_height[:, 0] * 1e3 - 25.0  # [mm] from the map's reference point
+    dhr = sw.ride_height[:, 1] * 1e3 - 50.0
+    cz = 3.6 - 0.012 * dhf - 0.0048 * dhr - 2e-4 * dhf**2 - 2.9e-4 * dhr**2
+    balance = 0.41 + 0.0003 * dhf - 0.0003 * dhr
+    np.testing.assert_allclose(sw.cz, cz, rtol=1e-12)
+    np.testing.assert_allclose(sw.balance, balance, rtol=1e-12)
+    q = 0.5 * 1.225 * sw.speed**2 * 1.0  # [N] per unit Cz, S = 1 m^2
+    np.testing.assert_allclose(sw.axle_downforce[:, 0], q * cz * balance, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(sw.downforce, q * cz, rtol=1e-12, atol=1e-9)

@@ -4,6 +4,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from conftest import KPH, make_car, no_aero, quarter_car_matrices
 from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import linear_sum_assignment
 
@@ -12,7 +13,6 @@ from aeroride.core.car import Polynomial2
 from aeroride.core.model import equations_of_motion, mass_matrix
 from aeroride.core.response import frf
 from aeroride.core.road import N0
-from conftest import KPH, make_car, no_aero, quarter_car_matrices
 
 # central-difference steps: coordinates [m, rad], rates [m/s, rad/s], road [m], road rate [m/s]
 H_Q, H_DQ, H_U, H_DU = 1e-6, 1e-4, 1e-6, 1e-4
@@ -115,7 +115,10 @@ def _quarter_cars(car):
     for axle, share in ((car.front, car.b / car.wheelbase), (car.rear, car.a / car.wheelbase)):
         out.append(
             quarter_car_matrices(
-                car.sprung_mass * share, axle.unsprung_mass, axle.wheel_rate, axle.damping,
+                car.sprung_mass * share,
+                axle.unsprung_mass,
+                axle.wheel_rate,
+                axle.damping,
                 axle.tyre_rate,
             )
         )
@@ -226,3 +229,28 @@ def test_replaced_car_is_not_mutated(example_car):
     new = ar.replace_path(example_car, "front.tyre_rate", 5e5)
     assert example_car.front.tyre_rate == 4e5 and new.front.tyre_rate == 5e5
     assert dataclasses.replace(example_car) == example_car
+
+
+@pytest.mark.parametrize("tyre_rate", [(1.5e5, 1.5e5), (3e5, 3e5)])
+def test_modes_keep_each_conjugate_pair_on_one_dof(tyre_rate):
+    """A soft tyre and a hard rear damper overdamp the rear wheel hop (two real roots).
+
+    Every oscillatory DOF must then carry one whole conjugate pair: its (f_n, zeta) are those of
+    a pair of A's eigenvalues, f_n = |lambda|/2pi, zeta = -Re(lambda)/|lambda|, and the pairs
+    and the oscillatory DOFs match one to one. (Regression: the slot assignment used to split a
+    pair between two DOFs and mix it with a real root.)
+    """
+    car = make_car(spring_rate=(4e4, 4e4), tyre_rate=tyre_rate, damper_rate=(800.0, 3280.0))
+    md = ar.modes(ar.linearise(ar.sweep(car, np.array([5 * KPH]))))
+    lam = md.eigenvalues[0]
+    assert np.any(lam.imag == 0)  # some DOF is overdamped
+    upper = lam[lam.imag > 0]
+    osc = md.damped_frequency[0] > 0
+    assert osc.sum() == upper.size
+    expected = sorted(zip(np.abs(upper) / (2 * np.pi), -upper.real / np.abs(upper), strict=True))
+    actual = sorted(zip(md.frequency[0, osc], md.damping_ratio[0, osc], strict=True))
+    np.testing.assert_allclose(actual, expected, rtol=1e-12)
+    # the overdamped DOFs hold the real roots two by two: their product is w_n^2
+    reals = np.sort(lam[lam.imag == 0].real)
+    wn2 = np.sort((2 * np.pi * md.frequency[0, ~osc]) ** 2)
+    assert np.prod(wn2) == pytest.approx(np.prod(reals), rel=1e-9)

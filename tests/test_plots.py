@@ -15,13 +15,13 @@ import pytest
 
 pytest.importorskip("matplotlib")
 
-import matplotlib as mpl  # noqa: E402
-from matplotlib.colors import to_rgb  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
+import matplotlib as mpl
+from matplotlib.colors import to_rgb
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
 
-import aeroride as ar  # noqa: E402
-from aeroride import plots  # noqa: E402
+import aeroride as ar
+from aeroride import plots
 
 KPH = 1 / 3.6
 
@@ -48,7 +48,11 @@ def test_ride_heights_are_the_sweep_in_mm(res):
     assert isinstance(fig, Figure)
     rh, travel, tyre = fig.axes[:3]
     for i, axle in enumerate(("front", "rear")):
-        for ax, arr in ((rh, sw.ride_height), (travel, sw.wheel_travel), (tyre, sw.tyre_deflection)):
+        for ax, arr in (
+            (rh, sw.ride_height),
+            (travel, sw.wheel_travel),
+            (tyre, sw.tyre_deflection),
+        ):
             x, y = xy(line(ax, axle))
             np.testing.assert_allclose(x, sw.speed / KPH)
             np.testing.assert_allclose(y, arr[:, i] * 1e3)
@@ -81,9 +85,7 @@ def test_axle_rates_in_n_per_mm_with_tyre_rates(res):
     sw = res.sweep
     (ax,) = plots.axle_rates(sw).axes
     for i, axle in enumerate(("front", "rear")):
-        np.testing.assert_allclose(
-            xy(line(ax, f"{axle} suspension"))[1], sw.axle_rate[:, i] * 1e-3
-        )
+        np.testing.assert_allclose(xy(line(ax, f"{axle} suspension"))[1], sw.axle_rate[:, i] * 1e-3)
         np.testing.assert_allclose(xy(line(ax, f"{axle} tyres"))[1], sw.tyre_rate[i] * 1e-3)
     assert "N/mm" in ax.get_ylabel()
 
@@ -141,8 +143,11 @@ def _spans(ax, color):
     out = []
     for p in ax.patches:
         if p.get_facecolor()[:3] == pytest.approx(to_rgb(color)):
-            xs = p.get_xy()[:, 0] if hasattr(p, "get_xy") else [p.get_x()]
-            out.append((min(xs), max(xs)))
+            if isinstance(p, Rectangle):  # matplotlib >= 3.9
+                out.append((p.get_x(), p.get_x() + p.get_width()))
+            else:  # a Polygon before
+                xs = np.asarray(p.get_xy())[:, 0]
+                out.append((xs.min(), xs.max()))
     return out
 
 
@@ -158,7 +163,9 @@ def test_invalid_speeds_are_marked(res):
     md = dataclasses.replace(res.modes, unstable=bad)
     fig = plots.modes(md)
     for a in fig.axes[:2]:
-        np.testing.assert_allclose(sorted((x + y) / 2 for x, y in _spans(a, plots.UNSTABLE)), v[bad])
+        np.testing.assert_allclose(
+            sorted((x + y) / 2 for x, y in _spans(a, plots.UNSTABLE)), v[bad]
+        )
 
 
 def test_rhpi_bars_in_kn_kmh(res):
@@ -216,3 +223,24 @@ def test_core_runs_without_matplotlib():
         "assert 'aeroride.plots' not in sys.modules\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_rhpi_compare_bars_per_setting(res):
+    base = res.rhpi
+    other = dataclasses.replace(base, index=base.index * 1.1)
+    fig = plots.rhpi_compare({"baseline": base, "stiffer": other})
+    for j, ax in enumerate(fig.axes[:3]):
+        bars = [p for p in ax.patches if isinstance(p, Rectangle)]
+        heights = np.array([b.get_height() for b in bars]).reshape(2, len(base.circuits))
+        np.testing.assert_allclose(heights[0], base.index[:, j] * 1e-3)
+        np.testing.assert_allclose(heights[1], other.index[:, j] * 1e-3)
+    fewer = dataclasses.replace(base, circuits=base.circuits[:1], index=base.index[:1])
+    with pytest.raises(ValueError, match="other circuits"):
+        plots.rhpi_compare({"a": base, "b": fewer})
+
+
+def test_no_pyplot_figures_pile_up_on_agg(res):
+    plt = pytest.importorskip("matplotlib.pyplot")
+    before = len(plt.get_fignums())
+    plots.all_figures(res)
+    assert len(plt.get_fignums()) == before  # bare Figures on Agg, freed with their references

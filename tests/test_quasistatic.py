@@ -2,13 +2,13 @@
 
 import numpy as np
 import pytest
+from conftest import HAND, KPH, make_car
 
 import aeroride as ar
-from aeroride.core.car import Polynomial2
+from aeroride.core.car import Polynomial2, SpringElement
 from aeroride.core.elements import axle_force
 from aeroride.core.model import equations_of_motion, mass_matrix
 from aeroride.core.quasistatic import EquilibriumError
-from conftest import HAND, KPH, make_car
 
 RHO, S = 1.225, 1.0  # the hand-built car's air density [kg/m^3] and reference area [m^2]
 
@@ -47,7 +47,7 @@ def test_full_nonlinear_equilibrium_residual_vanishes(which, example_car, hand_c
     q = np.stack([sw.heave, sw.pitch, -sw.tyre_deflection[:, 0], -sw.tyre_deflection[:, 1]], axis=1)
     zero4 = np.zeros_like(q)
     zero2 = np.zeros((q.shape[0], 2))
-    ddq, fc, fs, fa = equations_of_motion(car, sw.speed, q, zero4, zero2, zero2)
+    ddq, fc, _, fa = equations_of_motion(car, sw.speed, q, zero4, zero2, zero2)
     gen_force = ddq @ mass_matrix(car)  # M diagonal: m_i * ddq_i [N, N*m]
     assert np.abs(gen_force).max() < 1e-6
     # and the state is the one the sweep reports
@@ -132,3 +132,17 @@ def test_aero_stiffness_beating_the_suspension_raises_naming_the_speed():
     msg = str(err.value)
     assert "160.0" in msg and "200.0" in msg and "km/h" in msg
     assert "140.0" not in msg
+
+
+def test_heave_element_adds_to_the_axle():
+    """A third (heave) spring, count 1 and its own motion ratio, adds MRh^2 * k_h to the axle."""
+    base = make_car()
+    heave = SpringElement(rate=1.5e5, motion_ratio=0.6, count=1)
+    car = ar.replace_path(base, "front.springs", (*base.front.springs, heave))
+    kw = 2 * HAND["spring_rate"][0] + 0.6**2 * 1.5e5
+    assert car.front.wheel_rate == pytest.approx(kw, rel=1e-12)
+    sw = ar.sweep(car)
+    kt = HAND["tyre_rate"][0]
+    fa = _axle_downforce_by_hand(sw.speed)[:, 0]
+    np.testing.assert_allclose(sw.ride_height_drop[:, 0], fa * (kw + kt) / (kw * kt), rtol=1e-9)
+    np.testing.assert_allclose(sw.axle_rate[:, 0], kw, rtol=1e-12)

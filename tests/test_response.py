@@ -3,15 +3,15 @@
 import control
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from conftest import KPH, make_car, no_aero
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
-from scipy.integrate import simpson, trapezoid
+from scipy.integrate import quad_vec, simpson, trapezoid
 
 import aeroride as ar
 from aeroride.core.car import Polynomial2
 from aeroride.core.response import delayed_sum, frf, frf_direct
 from aeroride.core.road import ISO_8608_LEVELS
-from conftest import KPH, make_car, no_aero
 
 FREQ = np.geomspace(0.1, 60.0, 400)  # [Hz]
 
@@ -86,6 +86,16 @@ def test_rms_converged_at_the_lightest_damped_speed(example_response):
     rms_8 = np.sqrt(_variance(lin_k, resp.road, f8, integrate=trapezoid))[0]
     assert np.all(np.abs(resp.rms[k] - rms_8) / rms_8 < 1e-3)
     assert resp.grid_change < 1e-3
+    # and against adaptive quadrature of the exact integrand, told where the modes are
+    road, f_lo, f_hi = resp.road, resp.freq[0], resp.freq[-1]
+
+    def integrand(f):
+        h = delayed_sum(frf(lin_k, [f]), [f], lin_k.tau)[0, 0]
+        return np.abs(h) ** 2 * road.temporal_psd([f], lin_k.speed)[0, 0]
+
+    modal = md.frequency[k][(md.frequency[k] > f_lo) & (md.frequency[k] < f_hi)]
+    var_q, _ = quad_vec(integrand, f_lo, f_hi, epsrel=1e-7, points=sorted(modal), limit=2000)
+    np.testing.assert_allclose(resp.rms[k], np.sqrt(var_q), rtol=1e-3)
 
 
 def test_rms_zero_at_rest(example_response):
@@ -139,7 +149,11 @@ speed_kph = st.floats(5.0, 250.0)
 )
 def test_contact_load_psd_is_non_negative(k, kt, c, mu, di, v, cls):
     car = make_car(
-        spring_rate=k, tyre_rate=kt, damper_rate=c, unsprung_mass=mu, dynamic_index=di,
+        spring_rate=k,
+        tyre_rate=kt,
+        damper_rate=c,
+        unsprung_mass=mu,
+        dynamic_index=di,
         static_ride_height=(0.2, 0.2),
     )
     resp = ar.response(ar.linearise(ar.sweep(car, np.array([v * KPH]))), ar.iso8608(cls))
@@ -165,8 +179,13 @@ def test_symmetric_decoupled_car_has_no_heave_pitch_coupling(k, kt, c, mu, wheel
     is symmetric (front road -> front load equals rear road -> rear load).
     """
     car = make_car(
-        wheelbase=wheelbase, a=wheelbase / 2, dynamic_index=1.0, spring_rate=(k, k),
-        tyre_rate=(kt, kt), damper_rate=(c, c), unsprung_mass=(mu, mu),
+        wheelbase=wheelbase,
+        a=wheelbase / 2,
+        dynamic_index=1.0,
+        spring_rate=(k, k),
+        tyre_rate=(kt, kt),
+        damper_rate=(c, c),
+        unsprung_mass=(mu, mu),
         static_ride_height=(0.2, 0.2),
         downforce=Polynomial2(c0=3.0, f=cz_slope, r=cz_slope, ff=-50.0, rr=-50.0),
         balance=Polynomial2(c0=0.5),
@@ -191,9 +210,14 @@ def test_symmetric_decoupled_car_has_no_heave_pitch_coupling(k, kt, c, mu, wheel
     v=speed_kph,
 )
 def test_stiffer_tyres_raise_the_wheel_hop_frequency(k, kt, c, factor, v):
+    """Oscillatory wheel hop only: an overdamped hop (soft tyre, hard damper) has no natural
+    frequency of its own; modes() reports sqrt(l1*l2) of its two real roots, which in the
+    coupled car need not follow the tyre rate."""
+
     def hop(tyre_rate):
         car = make_car(spring_rate=k, tyre_rate=tyre_rate, damper_rate=c)
         md = ar.modes(ar.linearise(ar.sweep(car, np.array([v * KPH]))))
+        assume(np.all(md.damped_frequency[0, 2:4] > 0))
         return md.frequency[0, 2:4]  # front and rear wheel hop [Hz]
 
     base = hop(kt)

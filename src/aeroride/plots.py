@@ -7,8 +7,9 @@ faster (seed Figs. 7 and 9).
 
 matplotlib is imported here and in the report only (the physics core never imports it). Without
 ``ax``, a figure is made with pyplot when the caller already uses pyplot (so ``plt.show()`` and
-notebooks work) and as a bare :class:`~matplotlib.figure.Figure` otherwise, which needs no GUI and
-is saved through the Agg canvas (``fig.savefig``) and freed with its last reference.
+notebooks work) on an interactive backend, and as a bare :class:`~matplotlib.figure.Figure`
+otherwise (no pyplot, or Agg and the other file backends): it needs no GUI, is saved through the
+Agg canvas (``fig.savefig``) and is freed with its last reference.
 
 References
 ----------
@@ -42,6 +43,7 @@ __all__ = [
     "modes",
     "pick_speeds",
     "rhpi_bars",
+    "rhpi_compare",
     "ride_heights",
 ]
 
@@ -49,6 +51,8 @@ COLORS = {"front": "#1f5fa8", "rear": "#c8501e"}  # one colour family per axle
 CMAPS = {"front": "Blues", "rear": "Oranges"}  # several speeds: darker is faster
 MODE_COLORS = ("#2e7d32", "#6a3d9a", COLORS["front"], COLORS["rear"])  # heave, pitch, hops
 GREY = "#6b6b6b"
+# car settings compared side by side: baseline grey, then hues clear of the axles' blue and orange
+SETTING_COLORS = ("#7f7f7f", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
 UNSTABLE = "#d62728"
 
 STYLE = {
@@ -85,10 +89,18 @@ def _styled(fn):
     return wrapper
 
 
+_NON_INTERACTIVE = ("agg", "cairo", "pdf", "pgf", "ps", "svg", "template")
+
+
+def _interactive_backend() -> bool:
+    """pyplot's backend shows figures (a GUI, a notebook); Agg and file backends do not."""
+    return mpl.get_backend().lower() not in _NON_INTERACTIVE
+
+
 def _figure(nrows: int = 1, ncols: int = 1, *, figsize, **kw):
     """A new figure and its axes array (always 2-D)."""
     plt = sys.modules.get("matplotlib.pyplot")
-    if plt is not None:
+    if plt is not None and _interactive_backend():
         fig, axes = plt.subplots(
             nrows, ncols, figsize=figsize, squeeze=False, layout="constrained", **kw
         )
@@ -180,6 +192,7 @@ def ride_heights(sweep, ax=None) -> Figure:
         if sweep.ground_contact_speed is not None:
             g = sweep.ground_contact_speed / KPH
             _mark_speed(a, g, "k", f"ground contact, {g:.0f} km/h", style="-")
+            a.axvspan(g, v[-1], color=GREY, alpha=0.15, lw=0, label="on the ground: not physical")
         a.set(xlabel=SPEED_LABEL, ylabel=ylabel, title=title)
         a.set_xlim(v[0], v[-1])
     axes[0].axhline(
@@ -195,8 +208,15 @@ def ride_heights(sweep, ax=None) -> Figure:
                 lw=1.2,
                 label=f"{axle} bump-stop gap at the wheel",
             )
-    for a in axes:
-        a.legend(loc="best")
+    if ax is None:  # one legend under the panels, so that no curve is hidden
+        seen = {}
+        for a in axes:
+            for h, lab in zip(*a.get_legend_handles_labels(), strict=True):
+                seen.setdefault(lab, h)
+        fig.legend(seen.values(), seen.keys(), loc="outside lower center", ncol=4)
+    else:
+        for a in axes:
+            a.legend(loc="best")
     return fig
 
 
@@ -262,7 +282,7 @@ def axle_rates(sweep, ax=None) -> Figure:
         _mark_speed(a, c, COLORS[axle], None if c is None else f"{axle} bump-stop contact", ":")
     a.set(
         xlabel=SPEED_LABEL,
-        ylabel="Axle rate at the wheel [N/mm]",
+        ylabel="Axle rate at the wheels, both corners [N/mm]",
         title="Axle stiffness (tangent wheel rate)",
     )
     a.set_xlim(v[0], v[-1])
@@ -421,6 +441,48 @@ def rhpi_bars(rhpi, ax=None) -> Figure:
 
 
 @_styled
+def rhpi_compare(results, ax=None) -> Figure:
+    """RHPI of several car settings side by side, front, rear and average panels (seed Fig. 14).
+
+    ``results`` maps a setting's label to its :class:`~aeroride.RhpiResult`; all must hold the
+    same circuits. Within each circuit one bar per setting, in the order given (the first is
+    usually the baseline, drawn grey).
+    """
+    results = dict(results)
+    if not results:
+        raise ValueError("rhpi_compare: no results")
+    first = next(iter(results.values()))
+    names = [c.name for c in first.circuits]
+    for label, r in results.items():
+        if [c.name for c in r.circuits] != names:
+            raise ValueError(f"rhpi_compare: {label!r} has other circuits than the first result")
+    n = len(results)
+    fig, axes = _axes(ax, 3, figsize=(12, 4.2), sharey=ax is None)
+    palette = SETTING_COLORS
+    x = np.arange(len(names))
+    w = 0.8 / n
+    for j, (a, col) in enumerate(zip(axes, first.COLUMNS, strict=True)):
+        for k, (label, r) in enumerate(results.items()):
+            a.bar(
+                x + (k - (n - 1) / 2) * w,
+                r.index[:, j] * 1e-3,
+                w,
+                color=palette[k % len(palette)],
+                label=label,
+            )
+        a.set_xticks(x, names)
+        a.grid(axis="x", visible=False)
+        a.set(title=f"RHPI, {col}", ylabel="RHPI [kN·km/h]")
+        a.tick_params(labelleft=True)
+    handles, labels = axes[0].get_legend_handles_labels()
+    if ax is None:
+        fig.legend(handles, labels, loc="outside lower center", ncol=min(n, 6))
+    else:
+        axes[0].legend(loc="lower left")
+    return fig
+
+
+@_styled
 def modes(md, ax=None) -> Figure:
     """Natural frequencies [Hz] and damping ratios [-] of the four modes vs speed.
 
@@ -446,7 +508,8 @@ def modes(md, ax=None) -> Figure:
         axes[0].legend(loc="best", ncol=2)
     axes[0].set(ylabel="Undamped natural frequency [Hz]", title="Mode frequencies")
     axes[0].set_ylim(bottom=0)
-    axes[1].set(ylabel="Damping ratio ζ [-]", title="Mode damping ratios")
+    stable = "" if md.unstable.any() else f" (stable at every speed to {v[-1]:.0f} km/h)"
+    axes[1].set(ylabel="Damping ratio ζ [-]", title="Mode damping ratios" + stable)
     return fig
 
 
@@ -465,14 +528,22 @@ FIGURES = {
 }
 
 
-def all_figures(res) -> dict[str, Figure]:
-    """Every figure of an :class:`~aeroride.AnalysisResult`, by name (``FIGURES``' keys)."""
-    return {name: figure(res, name) for name in FIGURES if name != "rhpi_bars" or res.rhpi.circuits}
+def all_figures(res, circuits=None) -> dict[str, Figure]:
+    """Every figure of an :class:`~aeroride.AnalysisResult`, by name (``FIGURES``' keys).
+
+    ``circuits`` (default: those of the RHPI) are the windows shown on the RMS figure.
+    """
+    return {
+        name: figure(res, name, circuits)
+        for name in FIGURES
+        if name != "rhpi_bars" or res.rhpi.circuits
+    }
 
 
-def figure(res, name: str) -> Figure:
-    """One figure of an analysis by its name in ``FIGURES``."""
+def figure(res, name: str, circuits=None) -> Figure:
+    """One figure of an analysis by its name in ``FIGURES`` (``circuits`` as in all_figures)."""
     sw, resp = res.sweep, res.response
+    circuits = res.rhpi.circuits if circuits is None else tuple(circuits)
     make = {
         "ride_heights": lambda: ride_heights(sw),
         "aero_coefficients": lambda: aero_coefficients(sw),
@@ -480,7 +551,7 @@ def figure(res, name: str) -> Figure:
         "axle_rates": lambda: axle_rates(sw),
         "frf_magnitude": lambda: frf_magnitude(resp),
         "contact_load_psd": lambda: contact_load_psd(resp),
-        "contact_load_rms": lambda: contact_load_rms(resp, res.rhpi.circuits),
+        "contact_load_rms": lambda: contact_load_rms(resp, circuits),
         "rhpi_bars": lambda: rhpi_bars(res.rhpi),
         "modes": lambda: modes(res.modes),
     }

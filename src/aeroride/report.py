@@ -20,7 +20,7 @@ import os
 import shutil
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -110,6 +110,8 @@ def write_report(
     *,
     progress: Callable[[str], None] | None = None,
     generated: datetime | None = None,
+    notes: Sequence[str] = (),
+    circuits=None,
 ) -> Path:
     """Write the report of an analysis into ``out_dir``; return the path of ``report.html``.
 
@@ -119,6 +121,8 @@ def write_report(
     out_dir : path of the report directory; replaced as a whole if it holds a previous report.
     progress : called with a short description after each step (figures, JSON, HTML).
     generated : the date printed in the report, default now (UTC).
+    notes : warnings of the edge code (e.g. circuits left out), shown before the analysis's.
+    circuits : the speed windows drawn on the RMS figure, default the RHPI's circuits.
 
     Raises
     ------
@@ -139,7 +143,7 @@ def write_report(
     try:
         pngs = {}
         for name in figure_names(res):
-            fig = plots.figure(res, name)
+            fig = plots.figure(res, name, circuits)
             buf = io.BytesIO()
             fig.savefig(buf, format="png")
             pngs[name] = buf.getvalue()
@@ -147,14 +151,14 @@ def write_report(
             fig.savefig(tmp / f"{name}.svg", format="svg", metadata={"Date": None})
             _close(fig)
             step(f"figure {name}")
-        write_atomic(tmp / "analysis.json", json.dumps(analysis_dict(res), indent=2) + "\n")
+        data = analysis_dict(res)
+        data["warnings"] = [*notes, *data["warnings"]]
+        write_atomic(tmp / "analysis.json", json.dumps(data, indent=2) + "\n")
         write_csv(tmp / "sweep.csv", *sweep_rows(res.sweep))
         step("analysis.json, sweep.csv")
-        write_atomic(tmp / "report.html", render_html(res, pngs, generated=generated))
+        page = render_html(res, pngs, generated=generated, notes=notes)
+        write_atomic(tmp / "report.html", page)
         step("report.html")
-        mode = 0o666 & ~_umask()  # write_atomic's temporary files are private (mkstemp)
-        for f in tmp.iterdir():
-            f.chmod(mode)
         _swap_in(tmp, out)
     except OSError as e:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -203,8 +207,8 @@ CAPTIONS = {
     "pitch-moment coefficient Cm about the front-axle ground point vs speed, from the aeromap at "
     "the dynamic ride heights (seed Fig. 6).",
     "downforce": "Downforce vs speed: total and per axle.",
-    "axle_rates": "Tangent suspension wheel rate of each axle vs speed (springs and bump stops); "
-    "dashed: tyre rates of the axle (seed Fig. 13).",
+    "axle_rates": "Tangent suspension wheel rate of each axle (both corners, springs and bump "
+    "stops) vs speed; dashed: the axle's tyre rate, both tyres (seed Fig. 13).",
     "frf_magnitude": "Contact-load frequency response |H| to the road under the front wheels, the "
     "rear input delayed by the wheelbase time, at several speeds; darker is faster (seed Fig. 7).",
     "contact_load_psd": "Contact-load PSD (the seed's inertance): |H|² times the road PSD at each "
@@ -297,9 +301,9 @@ def _summary(res) -> tuple[str, str]:
         (f"Ride-height drop at {top:.0f} km/h [mm]", drop),
         (f"Tyre share of the drop at {top:.0f} km/h [%]", share),
         ("Bump-stop contact speed [km/h]", contact),
-        ("Suspension wheel rate at rest [N/mm]", rate0),
-        (f"Suspension wheel rate at {top:.0f} km/h [N/mm]", rate1),
-        ("Tyre rate [N/mm]", sw.tyre_rate * 1e-3),
+        ("Suspension wheel rate at rest, axle [N/mm]", rate0),
+        (f"Suspension wheel rate at {top:.0f} km/h, axle [N/mm]", rate1),
+        ("Tyre rate, both tyres of the axle [N/mm]", sw.tyre_rate * 1e-3),
         (f"Downforce at {top:.0f} km/h [N]", sw.axle_downforce[-1]),
         ("Mean contact load at rest [N]", load0),
         (f"Mean contact load at {top:.0f} km/h [N]", load1),
@@ -348,7 +352,9 @@ def _summary(res) -> tuple[str, str]:
 def _rhpi_table(res) -> str:
     r = res.rhpi
     if not r.circuits:
-        return "<p>No circuits were given, so no RHPI.</p>"
+        return (
+            "<p>No RHPI: no circuit has valid results over its speed window (see the warnings).</p>"
+        )
     rows = []
     for i, c in enumerate(r.circuits):
         rows.append(
@@ -380,7 +386,9 @@ def _sweep_table(res) -> str:
     return _table([_e(h) for h in header], [[_e(x) for x in row] for row in rows])
 
 
-def render_html(res, pngs: dict[str, bytes], *, generated: datetime | None = None) -> str:
+def render_html(
+    res, pngs: dict[str, bytes], *, generated: datetime | None = None, notes: Sequence[str] = ()
+) -> str:
     """The self-contained report page: figures as base64 PNG, style inline, nothing external."""
     generated = generated or datetime.now(UTC)
     sw, resp = res.sweep, res.response
@@ -418,7 +426,7 @@ def render_html(res, pngs: dict[str, bytes], *, generated: datetime | None = Non
     ]
     meta_rows = "".join(f"<tr><td><b>{k}</b></td><td>{x}</td></tr>" for k, x in info if x)
     warnings = (
-        "".join(f'<div class="warn">{_e(w)}</div>' for w in res.warnings)
+        "".join(f'<div class="warn">{_e(w)}</div>' for w in (*notes, *res.warnings))
         or '<p class="ok">No warnings.</p>'
     )
     axle_table, car_table = _summary(res)

@@ -7,6 +7,7 @@ temporary directory next to DIR and swapped in at the end (:mod:`aeroride.report
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -14,8 +15,9 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from aeroride.cli import _common as c
-from aeroride.core.analysis import analyze
+from aeroride.core.analysis import AnalysisResult, analyze, speeds_covering
 from aeroride.core.response import DEFAULT_BAND
+from aeroride.core.rhpi import WindowError, rhpi
 from aeroride.core.road import iso8608
 
 HELP = "write every figure, the analysis JSON and a self-contained HTML report"
@@ -66,6 +68,26 @@ def _progress() -> Progress:
     )
 
 
+def analyze_for_report(car, circuits, *, road, speeds) -> tuple[AnalysisResult, list[str]]:
+    """The analysis, with the RHPI of every circuit whose window has valid results.
+
+    A report is most needed when something goes wrong, so a circuit whose window reaches over
+    unstable or grounded speeds (or outside ``speeds``) is left out of the RHPI with a note,
+    instead of failing the whole report as ``aeroride analyze`` does.
+    """
+    grid = speeds_covering(circuits) if speeds is None else speeds
+    res = analyze(car, (), road=road, speeds=grid, band=DEFAULT_BAND)
+    kept, notes = [], []
+    for circuit in circuits:
+        try:
+            rhpi(res.response, (circuit,))
+        except WindowError as e:
+            notes.append(f"no RHPI for {e}")
+        else:
+            kept.append(circuit)
+    return dataclasses.replace(res, rhpi=rhpi(res.response, kept)), notes
+
+
 def run(args) -> int:
     from aeroride import report  # matplotlib is imported only by the command that needs it
 
@@ -79,21 +101,21 @@ def run(args) -> int:
     out = Path(args.out)
     report.check_target(out.absolute())  # fail before the analysis, not after
     with _progress() as bar:
-        task = bar.add_task("loading the car", total=None)
+        task = bar.add_task("loading the car", total=2 + len(report.plots.FIGURES) + 2)
         car = c.load_car_arg(args)
         circuits = c.circuits_from_args(args)
-        bar.update(task, description="analysing")
-        res = analyze(car, circuits, road=road, speeds=speeds, band=DEFAULT_BAND)
-        total = len(report.figure_names(res)) + 2
-        bar.update(task, description="writing the report", total=total, completed=0)
+        bar.update(task, advance=1, description="analysing")
+        res, notes = analyze_for_report(car, circuits, road=road, speeds=speeds)
+        total = 2 + len(report.figure_names(res)) + 2
+        bar.update(task, advance=1, description="writing the report", total=total)
 
         def step(msg: str) -> None:
             bar.update(task, advance=1, description=msg)
 
-        path = report.write_report(res, out, progress=step)
+        path = report.write_report(res, out, progress=step, notes=notes, circuits=circuits)
     con = c.console()
-    if res.warnings:
-        c.print_warnings(con, res.warnings)
+    if notes or res.warnings:
+        c.print_warnings(con, [*notes, *res.warnings])
     con.print(f"Report written to {path.parent}")
     con.print(f"Open {path}")
     return 0

@@ -3,9 +3,10 @@
 The eigenvalues of A (batched over speeds) are assigned to the four degrees of freedom (heave,
 pitch, front and rear wheel hop) by the share of the mode's kinetic energy each holds
 (``m_i * |v_i|^2`` of the velocity part of the eigenvector), with a one-to-one assignment
-(scipy's ``linear_sum_assignment``). A DOF gets either a complex pair (an oscillatory mode:
-``f_n = |lambda|/2pi``, ``zeta = -Re(lambda)/|lambda|``) or two real roots (an overdamped mode:
-``w_n = sqrt(l1*l2)``, ``zeta = -(l1+l2)/(2 w_n)``, as for a single-DOF oscillator).
+(scipy's ``linear_sum_assignment``) of whole conjugate pairs and pairs of real roots. A DOF gets
+either a complex pair (an oscillatory mode: ``f_n = |lambda|/2pi``,
+``zeta = -Re(lambda)/|lambda|``) or two real roots (an overdamped mode: ``w_n = sqrt(l1*l2)``,
+``zeta = -(l1+l2)/(2 w_n)``, as for a single-DOF oscillator).
 """
 
 from __future__ import annotations
@@ -61,6 +62,44 @@ class ModesResult:
         return pd.DataFrame(rows)
 
 
+def _pairings(items):
+    """Every way of splitting ``items`` (even length) into pairs."""
+    if not items:
+        yield []
+        return
+    first, rest = items[0], items[1:]
+    for m in range(len(rest)):
+        for tail in _pairings(rest[:m] + rest[m + 1 :]):
+            yield [(first, rest[m]), *tail]
+
+
+def _assign(share: np.ndarray, lam: np.ndarray) -> list[tuple[int, int]]:
+    """Root indices (two) of each DOF, with the largest total energy share.
+
+    A complex-conjugate pair always goes to one DOF together; real roots go to the DOFs two by
+    two (every pairing of them is tried, each with a one-to-one assignment of the four units).
+    """
+    units, taken = [], set()
+    for i in np.flatnonzero(lam.imag > 0):
+        j = min(
+            (m for m in np.flatnonzero(lam.imag < 0) if m not in taken),
+            key=lambda m: abs(lam[m] - np.conj(lam[i])),
+        )
+        taken.add(j)
+        units.append((int(i), int(j)))
+    reals = [int(i) for i in np.flatnonzero(lam.imag == 0)]
+    best, best_value = None, -np.inf
+    for pairs in _pairings(reals):
+        candidate = units + pairs
+        value = np.array([share[:, list(u)].sum(axis=1) for u in candidate])  # (unit, dof)
+        rows, cols = linear_sum_assignment(-value)
+        total = value[rows, cols].sum()
+        if total > best_value:
+            best_value = total
+            best = [candidate[u] for u in rows[np.argsort(cols)]]
+    return best
+
+
 def modes(lin: LinearModel) -> ModesResult:
     """Natural frequencies, damping ratios and stability at every speed."""
     lam, vec = np.linalg.eig(lin.A)  # (n, 8), (n, 8, 8)
@@ -73,12 +112,9 @@ def modes(lin: LinearModel) -> ModesResult:
     dfreq = np.zeros((n, 4))
     zeta = np.zeros((n, 4))
     for k in range(n):
-        # each DOF has two slots, each root takes one; conjugates have equal shares, so they
-        # land on the same DOF
-        cost = -np.repeat(share[k], 2, axis=0)  # (8 slots, 8 roots)
-        rows, cols = linear_sum_assignment(cost)
+        roots = _assign(share[k], lam[k])
         for dof in range(4):
-            r = lam[k, cols[rows // 2 == dof]]
+            r = lam[k, list(roots[dof])]
             if np.all(np.abs(r.imag) > 0):
                 wn = np.abs(r[0])
                 freq[k, dof] = wn / (2 * np.pi)

@@ -53,6 +53,7 @@ __all__ = [
     "RigResult",
     "SweepInput",
     "ZeroInput",
+    "default_aeromap_range",
     "equilibrium_state",
     "kerb_input",
     "profile_input",
@@ -223,7 +224,8 @@ def road_input(
     duration : float
         Record length and period of the realisation [s]: harmonics at k/duration Hz.
     band : (f_lo, f_hi)
-        Temporal band [Hz]; harmonics outside it are zero (trapezoid weights at its edges).
+        Temporal band [Hz]; each harmonic carries the PSD integrated over its 1/T bin within
+        the band, so the realisation's variance is the band integral of the PSD.
     seed : int
         Seed of the random phases (numpy ``default_rng``).
     scale : float
@@ -231,7 +233,7 @@ def road_input(
     warmup : float
         Simulated before t = 0 [s], the road faded in over its first half.
     amplitudes : 'deterministic' or 'rayleigh'
-        Deterministic: |c_k| = sqrt(2 G(f_k) df), random phases only (the realisation has exactly
+        Deterministic: |c_k| = sqrt(2 G_k df), G_k the bin mean of the PSD, random phases only (the realisation has exactly
         the PSD's discrete spectrum). Rayleigh: random amplitudes too (a Gaussian sample).
 
     Notes
@@ -248,12 +250,16 @@ def road_input(
     k = np.arange(max(1, math.ceil(f_lo / df - 1e-9)), math.floor(f_hi / df + 1e-9) + 1)
     if k.size < 2:
         raise ValueError("the record is too short for the band: fewer than 2 harmonics")
-    f = k * df
-    g = road.temporal_psd(f, np.array([speed]))[0] * scale**2
-    weight = np.ones(k.size)
-    weight[0] = weight[-1] = 0.5
+    # each harmonic carries the PSD integrated over its bin [f_k - df/2, f_k + df/2] clipped
+    # to the band (Gauss-Legendre, 8 points), so the realisation's variance is the band's
+    lo = np.maximum(k * df - 0.5 * df, f_lo)
+    hi = np.minimum(k * df + 0.5 * df, f_hi)
+    xg, wg = np.polynomial.legendre.leggauss(8)
+    fq = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * xg[None, :]
+    gq = road.temporal_psd(fq.ravel(), np.array([speed]))[0].reshape(fq.shape)
+    g_bin = 0.5 * (hi - lo) * (gq @ wg) * scale**2  # [m^2] variance in each bin
     rng = np.random.default_rng(seed)
-    coef = _harmonic_amplitudes(g * weight, df, rng, amplitudes)
+    coef = _harmonic_amplitudes(g_bin / df, df, rng, amplitudes)
     return HarmonicInput(
         k=k.astype(float),
         coef=coef,
@@ -276,10 +282,12 @@ def profile_input(
     duration: float | None = None,
     warmup: float = 3.0,
     taper: float = 0.05,
+    detrend: bool = True,
 ) -> HarmonicInput:
     """A measured road profile (elevation vs distance) as a periodic post input at a speed.
 
-    The profile is resampled to its median spacing, its linear trend (grade) removed, its ends
+    The profile is resampled to its median spacing, its linear trend (grade; with ``detrend``,
+    else its mean) removed, its ends
     tapered (Tukey window, ``taper`` share of the length) so that it closes on itself, and it is
     band-limited in time at that speed (spatial frequencies f/V for f in ``band``; None keeps
     all). One lap of the profile lasts length/V; ``duration`` defaults to one lap.
@@ -295,10 +303,10 @@ def profile_input(
     if speed <= 0:
         raise ValueError("a road input needs a forward speed > 0")
     dx = float(np.median(np.diff(x)))
-    n = int(round((x[-1] - x[0]) / dx))
+    n = int(round((x[-1] - x[0]) / dx)) + 1  # samples; the profile closes after n*dx
     xu = x[0] + dx * np.arange(n)
     zu = np.interp(xu, x, z)
-    zu = zu - np.polyval(np.polyfit(xu, zu, 1), xu)
+    zu = zu - (np.polyval(np.polyfit(xu, zu, 1), xu) if detrend else zu.mean())
     zu = zu * tukey(n, taper)
     length = n * dx
     spec = np.fft.rfft(zu) / n * 2.0
@@ -531,7 +539,7 @@ class _Setup:
     qs: object  # [N] q*S for the aeromap (0 for steady aero)
     inv_v: object  # [s/m] 1/V (0 at rest)
     fa_const: object  # [N] (front, rear) constant aero loads (steady aero), else 0
-    x0: tuple  # initial state (8 entries)
+    window: tuple = ((-np.inf, np.inf), (-np.inf, np.inf))  # [m] aeromap ride-height range
 
 
 def _make_rhs(car: Car, setup: _Setup, *, lift_off: bool, aero_on_road: bool, vector: bool):
@@ -560,6 +568,9 @@ def _make_rhs(car: Car, setup: _Setup, *, lift_off: bool, aero_on_road: bool, ve
         b0, bf1, br1, bff, brr, bfr = 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
         m0, mf1, mr1, mff, mrr, mfr = (float(v) for v in ae.pitch_moment.as_array())
     road_k = 1.0 if aero_on_road else 0.0
+    (lo_f, hi_f), (lo_r, hi_r) = setup.window
+    lof, hif = lo_f - ae.ride_height_reference_front, hi_f - ae.ride_height_reference_front
+    lor, hir = lo_r - ae.ride_height_reference_rear, hi_r - ae.ride_height_reference_rear
     qs, inv_v = setup.qs, setup.inv_v
     faf_c, far_c = setup.fa_const
     make = _bump_array if vector else _bump_scalar
@@ -592,6 +603,12 @@ def _make_rhs(car: Car, setup: _Setup, *, lift_off: bool, aero_on_road: bool, ve
         pe = ph + (lq * vp - vs) * inv_v
         dhf = hf0 + zs + a * pe - road_k * uf
         dhr = hr0 + zs - b * pe - road_k * ur
+        if vector:
+            dhf = np.clip(dhf, lof, hif)
+            dhr = np.clip(dhr, lor, hir)
+        else:
+            dhf = lof if dhf < lof else (hif if dhf > hif else dhf)
+            dhr = lor if dhr < lor else (hir if dhr > hir else dhr)
         ff, rr, fr = dhf * dhf, dhr * dhr, dhf * dhr
         cz = z0 + zf1 * dhf + zr1 * dhr + zff * ff + zrr * rr + zfr * fr
         czf = (b0 + bf1 * dhf + br1 * dhr + bff * ff + brr * rr + bfr * fr) * cz - (
@@ -716,6 +733,11 @@ class RigResult:
         return self.contact.std(axis=0)
 
     @property
+    def diverged(self) -> bool:
+        """The run blew up (non-finite state somewhere)."""
+        return not bool(np.all(np.isfinite(self.state)))
+
+    @property
     def pitch(self) -> np.ndarray:
         return self.state[:, 1]
 
@@ -748,6 +770,86 @@ def _setup(car: Car, speeds: np.ndarray, aero_mode: str, x0s: np.ndarray):
     return qs, inv_v, fa
 
 
+VECTOR_MIN_RUNS = 16  # below this many runs a loop of float runs is faster than numpy arrays
+
+
+def default_aeromap_range(car: Car) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Ride-height range [m] where the aeromap polynomial is used: from the ground clearance to
+    twice the static ride height, per axle ((front lo, hi), (rear lo, hi)).
+
+    The polynomial is a local fit (seed eqs. 8-9); a quadratic extrapolated far above the car's
+    ride heights turns downforce into lift and throws the car off the rig. Outside the range the
+    coefficients are those of its edge (the ride height is clipped), as aeromap tables are held
+    constant beyond their last point.
+    """
+    c = car.ground_clearance
+    return (
+        (c, 2.0 * car.front.static_ride_height),
+        (c, 2.0 * car.rear.static_ride_height),
+    )
+
+
+def _window(car: Car, aeromap_range):
+    if aeromap_range is None:
+        return ((-np.inf, np.inf), (-np.inf, np.inf))
+    if isinstance(aeromap_range, str):
+        if aeromap_range != "default":
+            raise ValueError(f"aeromap_range {aeromap_range!r}: expected 'default', None or ranges")
+        return default_aeromap_range(car)
+    (a, b), (c, d) = aeromap_range
+    return ((float(a), float(b)), (float(c), float(d)))
+
+
+def _grid(inp: RigInput, step: float, every: int):
+    n_warm = every * math.ceil(round(inp.warmup / step) / every)
+    n_rec = round(inp.duration / step)
+    n_steps = n_warm + every * math.ceil(n_rec / every)
+    t_half = (np.arange(2 * n_steps + 1) - 2 * n_warm) * (0.5 * step)
+    return n_warm, n_steps, t_half
+
+
+def _integrate(car, speeds, x0s, road_u, road_du, n_steps, step, every, opts, vector):
+    """Run RK4 for all runs; returns states (runs, n_out, 8)."""
+    qs, inv_v, fa = _setup(car, speeds, opts["aero"], x0s)
+    window = _window(car, opts["aeromap_range"])
+    if vector:
+        st = _Setup(qs=qs, inv_v=inv_v, fa_const=fa, window=window)
+        cols = [road_u[:, 0, :], road_u[:, 1, :], road_du[:, 0, :], road_du[:, 1, :]]
+        x0 = tuple(np.array(c) for c in x0s.T)
+    else:
+        st = _Setup(
+            qs=float(qs[0]),
+            inv_v=float(inv_v[0]),
+            fa_const=(float(fa[0][0]), float(fa[1][0])),
+            window=window,
+        )
+        cols = [road_u[:, 0, 0].tolist(), road_u[:, 1, 0].tolist(),
+                road_du[:, 0, 0].tolist(), road_du[:, 1, 0].tolist()]  # fmt: skip
+        x0 = tuple(float(v) for v in x0s[0])
+    rhs = _make_rhs(
+        car, st, lift_off=opts["lift_off"], aero_on_road=opts["aero_on_road"], vector=vector
+    )
+    n_out = n_steps // every + 1
+    if vector:
+        buf = np.empty((n_out, 8, speeds.size))
+
+        def store(k, s):
+            buf[k] = s
+
+        with np.errstate(over="ignore", invalid="ignore"):
+            _rk4(rhs, x0, *cols, step, n_steps, every, store)
+        return np.moveaxis(buf, 2, 0)
+    rows: list = []
+    try:
+        _rk4(rhs, x0, *cols, step, n_steps, every, lambda k, s: rows.append(s))
+    except (OverflowError, ZeroDivisionError):
+        pass  # diverged: the rest of the record is NaN
+    out = np.full((1, n_out, 8), np.nan)
+    if rows:
+        out[0, : len(rows)] = np.asarray(rows, dtype=float)
+    return out
+
+
 def simulate_batch(
     car: Car,
     speeds,
@@ -758,29 +860,42 @@ def simulate_batch(
     lift_off: bool = True,
     aero: str = "map",
     aero_on_road: bool = False,
+    aeromap_range="default",
     initial=None,
+    vectorise: bool | None = None,
 ) -> tuple[RigResult, ...]:
-    """Several rig runs of one car at once, vectorised over the runs.
+    """Several rig runs of one car, vectorised over the runs.
 
     Parameters
     ----------
     car : Car
     speeds : array (n_runs,) [m/s]
-        Forward speed of each run (aero loads, induced angle, and the input's L/V delay).
+        Forward speed of each run (aero loads, induced angle; the input carries its L/V delay).
     inputs : RigInput or sequence of n_runs RigInput
-        Post inputs; the longest duration and warm-up set the common time grid.
+        Post inputs, recorded from t = 0 for their ``duration`` after their ``warmup``.
     step : float
         RK4 step [s]; ``output_step`` (default ``step``) must be a whole multiple of it.
     lift_off : bool
         Tyres leave the ground (contact load clipped at zero).
     aero : 'map' or 'steady'
         'map': the aeromap at the instantaneous effective ride heights; 'steady': constant
-        quasi-static aero loads (as a rig's low-rate air-spring actuators).
+        quasi-static aero loads (a rig's low-rate air-spring actuators).
     aero_on_road : bool
-        Evaluate the aeromap at the ride height above the post under each axle instead of the
-        mean road plane (MODEL.md's convention, and the linear model's, is the plane).
+        Evaluate the aeromap at the ride height above the post under each axle instead of above
+        the mean road plane (MODEL.md's convention, and the linear model's).
+    aeromap_range : 'default', None or ((front lo, hi), (rear lo, hi)) [m]
+        Ride heights outside the range are clipped before the aeromap is evaluated
+        (:func:`default_aeromap_range`); None uses the polynomial everywhere.
     initial : array (n_runs, 8) or (8,), optional
         Initial state; default the quasi-static equilibrium at each speed.
+    vectorise : bool, optional
+        Integrate all runs at once on numpy arrays (one common time grid) or one after the other
+        on Python floats; default: arrays from ``VECTOR_MIN_RUNS`` runs.
+
+    Returns
+    -------
+    tuple of RigResult, one per run. A run that diverges has NaN from then on
+    (``RigResult.diverged``).
     """
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     n_runs = speeds.size
@@ -789,25 +904,13 @@ def simulate_batch(
     inputs = list(inputs)
     if len(inputs) != n_runs:
         raise ValueError(f"{len(inputs)} inputs for {n_runs} speeds")
-    if np.any(speeds < 0):
-        raise ValueError("speeds must be >= 0")
-    if step <= 0:
+    if np.any(speeds < 0) or not np.all(np.isfinite(speeds)):
+        raise ValueError("speeds must be finite and >= 0")
+    if not step > 0:
         raise ValueError("the step must be > 0")
     every = 1 if output_step is None else round(output_step / step)
     if every < 1 or abs(every * step - (output_step or step)) > 1e-9 * step:
         raise ValueError("output_step must be a whole multiple of step")
-    # time grid: from -warmup to the longest duration
-    warm = max(inp.warmup for inp in inputs)
-    dur = max(inp.duration for inp in inputs)
-    n_warm = every * math.ceil(round(warm / step) / every)
-    n_rec = round(dur / step)
-    n_steps = n_warm + n_rec
-    t_half = (np.arange(2 * n_steps + 1) - 2 * n_warm) * (0.5 * step)
-    u = np.empty((t_half.size, 2, n_runs))
-    du = np.empty_like(u)
-    for r, inp in enumerate(inputs):
-        u[:, :, r], du[:, :, r] = inp.sample(t_half)
-
     if initial is None:
         sw = sweep(car, np.unique(speeds))
         idx = np.searchsorted(sw.speed, speeds)
@@ -817,69 +920,77 @@ def simulate_batch(
         )
     else:
         x0s = np.broadcast_to(np.asarray(initial, dtype=float), (n_runs, 8)).copy()
-    qs, inv_v, fa = _setup(car, speeds, aero, x0s)
-
-    vector = n_runs > 1
+    opts = dict(
+        lift_off=lift_off, aero=aero, aero_on_road=aero_on_road, aeromap_range=aeromap_range
+    )
+    vector = n_runs >= VECTOR_MIN_RUNS if vectorise is None else bool(vectorise)
+    runs = []  # (t_out, states, road, droad) per run
     if vector:
-        st = _Setup(qs=qs, inv_v=inv_v, fa_const=fa, x0=tuple(x0s.T))
-        road_cols = [u[:, 0, :], u[:, 1, :], du[:, 0, :], du[:, 1, :]]
-        x0 = tuple(np.array(c) for c in x0s.T)
+        # one grid for all: the longest warm-up and record
+        class _Span:
+            warmup = max(i.warmup for i in inputs)
+            duration = max(i.duration for i in inputs)
+
+        n_warm, n_steps, t_half = _grid(_Span, step, every)
+        u = np.empty((t_half.size, 2, n_runs))
+        du = np.empty_like(u)
+        for r, inp in enumerate(inputs):
+            u[:, :, r], du[:, :, r] = inp.sample(t_half)
+        states = _integrate(car, speeds, x0s, u, du, n_steps, step, every, opts, True)
+        for r in range(n_runs):
+            runs.append((n_warm, states[r], u[:, :, r], du[:, :, r]))
     else:
-        st = _Setup(
-            qs=float(qs[0]), inv_v=float(inv_v[0]), fa_const=(float(fa[0][0]), float(fa[1][0])),
-            x0=tuple(float(v) for v in x0s[0]),
-        )  # fmt: skip
-        road_cols = [u[:, 0, 0].tolist(), u[:, 1, 0].tolist(), du[:, 0, 0].tolist(),
-                     du[:, 1, 0].tolist()]  # fmt: skip
-        x0 = st.x0
-    rhs = _make_rhs(car, st, lift_off=lift_off, aero_on_road=aero_on_road, vector=vector)
-
-    n_out_total = n_steps // every + 1
-    if vector:
-        buf = np.empty((n_out_total, 8, n_runs))
-
-        def store(k, s):
-            buf[k] = s
-    else:
-        rows: list = []
-
-        def store(k, s):
-            rows.append(s)
-
-    _rk4(rhs, x0, *road_cols, step, n_steps, every, store)
-    if vector:
-        states = np.moveaxis(buf, 2, 0)  # (runs, n_out, 8)
-    else:
-        states = np.asarray(rows, dtype=float)[None]
-    t_out = (np.arange(states.shape[1]) * every - n_warm) * step
-    keep = t_out >= -1e-12
-    t_out = t_out[keep]
+        for r, inp in enumerate(inputs):
+            n_warm, n_steps, t_half = _grid(inp, step, every)
+            u, du = inp.sample(t_half)
+            states = _integrate(
+                car, speeds[r : r + 1], x0s[r : r + 1], u[:, :, None], du[:, :, None],
+                n_steps, step, every, opts, False,
+            )  # fmt: skip
+            runs.append((n_warm, states[0], u, du))
     results = []
-    for r in range(n_runs):
-        x = states[r][keep]
-        k_half = 2 * (np.flatnonzero(keep) * every)
-        road, droad = u[k_half, :, r], du[k_half, :, r]
-        res = _result(car, float(speeds[r]), inputs[r], step, t_out, x, road, droad, x0s[r],
-                      lift_off, aero, aero_on_road, fa, r)  # fmt: skip
-        results.append(res)
+    for r, (n_warm, x, u, du) in enumerate(runs):
+        k = np.arange(x.shape[0]) * every - n_warm  # step index relative to t = 0
+        t = k * step
+        keep = (k >= 0) & (t < inputs[r].duration - 1e-9 * step)
+        half = 2 * (k[keep] + n_warm)
+        results.append(
+            _result(
+                car,
+                float(speeds[r]),
+                inputs[r],
+                step,
+                t[keep],
+                x[keep],
+                u[half],
+                du[half],
+                x0s[r],
+                opts,
+            )  # fmt: skip
+        )
     return tuple(results)
 
 
-def _result(car, speed, inp, step, t, x, road, droad, x0, lift_off, aero, on_road, fa, r):
-    q, dq = x[:, :4], x[:, 4:]
-    _, fc, fs, fa_map = equations_of_motion(car, speed, q, dq, road, droad, lift_off=lift_off)
-    if on_road:
-        # the aeromap saw the ride heights above the posts
-        from aeroride.core.model import aero_loads, effective_ride_heights
+def _result(car, speed, inp, step, t, x, road, droad, x0, opts):
+    from aeroride.core.model import aero_loads, effective_ride_heights
 
-        h = effective_ride_heights(car, speed, q, dq) - road
-        fa_map = aero_loads(car, speed, h[:, 0], h[:, 1])
-    fa_run = fa_map if aero == "map" else np.tile([fa[0][r], fa[1][r]], (t.size, 1))
+    q, dq = x[:, :4], x[:, 4:]
+    with np.errstate(over="ignore", invalid="ignore"):
+        _, fc, fs, _ = equations_of_motion(
+            car, speed, q, dq, road, droad, lift_off=opts["lift_off"]
+        )
+        if opts["aero"] == "map":
+            h = effective_ride_heights(car, speed, q, dq)
+            if opts["aero_on_road"]:
+                h = h - road
+            (lf, hf), (lr, hr) = _window(car, opts["aeromap_range"])
+            fa = aero_loads(car, speed, np.clip(h[:, 0], lf, hf), np.clip(h[:, 1], lr, hr))
+        else:
+            fa0 = _setup(car, np.array([speed]), "steady", x0[None])[2]
+            fa = np.tile([fa0[0][0], fa0[1][0]], (t.size, 1))
     a, b = car.a, car.b
     h0 = np.array([car.front.static_ride_height, car.rear.static_ride_height])
     ride = h0 + np.column_stack([q[:, 0] + a * q[:, 1], q[:, 0] - b * q[:, 1]])
-    tyre = road - q[:, 2:4]
-    dtyre = droad - dq[:, 2:4]
     z0 = np.zeros((1, 2))
     _, fc0, _, _ = equations_of_motion(car, speed, x0[:4][None], x0[4:][None], z0, z0)
     ride0 = h0 + np.array([x0[0] + a * x0[1], x0[0] - b * x0[1]])
@@ -894,20 +1005,206 @@ def _result(car, speed, inp, step, t, x, road, droad, x0, lift_off, aero, on_roa
         droad=droad,
         contact=fc,
         suspension=fs,
-        aero=fa_run,
+        aero=fa,
         ride_height=ride,
         wheel_travel=suspension_travel(car, q),
-        tyre_deflection=tyre,
-        tyre_deflection_rate=dtyre,
+        tyre_deflection=road - q[:, 2:4],
+        tyre_deflection_rate=droad - dq[:, 2:4],
         equilibrium=np.asarray(x0, dtype=float),
         equilibrium_contact=fc0[0],
         equilibrium_ride_height=ride0,
-        lift_off=lift_off,
-        aero_mode=aero,
-        aero_on_road=on_road,
+        lift_off=opts["lift_off"],
+        aero_mode=opts["aero"],
+        aero_on_road=opts["aero_on_road"],
     )
 
 
 def simulate(car: Car, speed: float, rig_input: RigInput, **kwargs) -> RigResult:
     """One rig run (see :func:`simulate_batch` for the keyword arguments)."""
     return simulate_batch(car, [speed], [rig_input], **kwargs)[0]
+
+
+# --------------------------------------------------------------------------------------------
+# Linear vs non-linear (issue 6 item 3)
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _ScaledRoad:
+    """A road whose PSD is scaled by ``factor`` (amplitude scale squared)."""
+
+    road: object
+    factor: float
+
+    def temporal_psd(self, freq, speed):
+        return self.road.temporal_psd(freq, speed) * self.factor
+
+    @property
+    def level(self) -> float:
+        return self.road.level * self.factor
+
+    @property
+    def waviness(self) -> float:
+        return self.road.waviness
+
+    @property
+    def name(self) -> str:
+        return f"{getattr(self.road, 'name', 'road')} x {math.sqrt(self.factor):.3g}"
+
+
+@dataclass(frozen=True, eq=False)
+class LinearComparison:
+    """Contact-load RMS on the same random road, non-linear rig vs linearised model, per speed.
+
+    Axis 0 is the speed, axis 1 the axle (0 front, 1 rear).
+    """
+
+    speed: np.ndarray  # [m/s] (n,)
+    rms_rig: np.ndarray  # [N] (n, 2) std of the simulated contact load
+    rms_linear: np.ndarray  # [N] (n, 2) linearised RMS over the same band (aeroride.response)
+    mean_contact: np.ndarray  # [N] (n, 2) quasi-static contact load
+    lift_off_share: np.ndarray  # [-] (n, 2) share of the time the tyre is off the ground
+    any_lift_off_share: np.ndarray  # [-] (n,) share of the time with a wheel off the ground
+    bandwidth: np.ndarray  # [Hz] (n, 2) statistical bandwidth B_e of the linear contact load
+    sampling_error: np.ndarray  # [-] (n, 2) relative standard error of a Gaussian RMS estimate
+    diverged: np.ndarray  # bool (n,)
+    duration: float  # [s] record length
+    scale: float  # road amplitude scale
+    amplitudes: str  # 'deterministic' or 'rayleigh'
+    aero_on_road: bool
+    runs: tuple = field(default=(), repr=False)  # the RigResult of each speed
+
+    @property
+    def speed_kph(self) -> np.ndarray:
+        return self.speed * 3.6
+
+    @property
+    def ratio(self) -> np.ndarray:
+        """Rig RMS over linear RMS (n, 2)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return self.rms_rig / self.rms_linear
+
+    @property
+    def agrees(self) -> np.ndarray:
+        """bool (n, 2): |ratio - 1| within three standard errors of the record."""
+        return np.abs(self.ratio - 1.0) <= 3.0 * self.sampling_error
+
+
+def sampling_error(psd, freq, duration: float):
+    """Relative standard error of an RMS estimated from a record, and the bandwidth.
+
+    For a Gaussian process of one-sided PSD G(f) recorded over T, the mean-square estimate has
+    variance ``(1/T) * int G^2 df``, so its relative standard error is ``1/sqrt(B_e T)`` with the
+    statistical bandwidth ``B_e = (int G df)^2 / int G^2 df``; the RMS has half of it,
+    ``eps = 1 / (2 sqrt(B_e T))`` (Bendat and Piersol, Random Data, section 8.2, for band-limited
+    white noise B_e = B).
+
+    Parameters
+    ----------
+    psd : array (..., f) [any^2/Hz], freq : array (f,) [Hz], duration : float [s]
+
+    Returns
+    -------
+    eps : array (...) [-], bandwidth : array (...) [Hz]
+    """
+    from scipy.integrate import trapezoid
+
+    psd = np.asarray(psd, dtype=float)
+    m1 = trapezoid(psd, x=freq, axis=-1)
+    m2 = trapezoid(psd**2, x=freq, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        be = np.where(m2 > 0, m1**2 / np.where(m2 > 0, m2, 1.0), np.nan)
+        return 1.0 / (2.0 * np.sqrt(be * duration)), be
+
+
+def _linear_on_road(lin, road, freq):
+    """Contact-load PSD of the linear model when the aeromap sees the height above the road."""
+    from aeroride.core.response import delayed_sum, frf_direct
+
+    car = lin.sweep.car
+    p = np.array([[1.0, car.a, 0.0, 0.0], [1.0, -car.b, 0.0, 0.0]])
+    h = lin.sweep.ride_height
+    _, _, dczf, dczr = car.aero.axle_coefficients(h[:, 0], h[:, 1])
+    dcz = np.stack([np.stack(dczf, axis=-1), np.stack(dczr, axis=-1)], axis=1)
+    g = 0.5 * car.aero.air_density * car.aero.reference_area * lin.speed[:, None, None] ** 2 * dcz
+    import dataclasses
+
+    lin2 = dataclasses.replace(lin, B0=lin.B0 + np.einsum("ia,nij->naj", p, g))
+    hh = delayed_sum(frf_direct(lin2, freq), freq, lin.tau)
+    return np.abs(hh) ** 2 * road.temporal_psd(freq, lin.speed)[:, :, None]
+
+
+def compare_linear(
+    car: Car,
+    speeds,
+    road=None,
+    *,
+    duration: float = 60.0,
+    band: tuple[float, float] = DEFAULT_BAND,
+    seed: int = 0,
+    scale: float = 1.0,
+    amplitudes: str = "deterministic",
+    aero_on_road: bool = False,
+    step: float = DEFAULT_STEP,
+    **kwargs,
+) -> LinearComparison:
+    """Contact-load RMS on a random road: the non-linear rig against the linearised model.
+
+    At each speed the rig runs on a realisation of ``road`` (default ISO 8608 class C) scaled by
+    ``scale`` (:func:`road_input`, same seed at every speed), and the linear RMS comes from
+    ``aeroride.core.response.response`` on the same band and scaled PSD. With
+    ``aero_on_road`` the linear model's aero input is changed to match (the aero loads then
+    follow the height above the road). The sampling error of the record is
+    :func:`sampling_error` of the linear contact-load PSD.
+    """
+    from aeroride.core.linear import linearise
+    from aeroride.core.response import response
+    from aeroride.core.road import iso8608
+
+    speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+    if np.any(speeds <= 0) or np.any(np.diff(speeds) <= 0):
+        raise ValueError("speeds must be > 0 and strictly ascending")
+    road = iso8608("C") if road is None else road
+    scaled = _ScaledRoad(road, scale**2)
+    inputs = [
+        road_input(
+            road,
+            v,
+            car.wheelbase,
+            duration=duration,
+            band=band,
+            seed=seed,
+            scale=scale,
+            amplitudes=amplitudes,
+        )  # fmt: skip
+        for v in speeds
+    ]
+    runs = simulate_batch(car, speeds, inputs, step=step, aero_on_road=aero_on_road, **kwargs)
+    lin = linearise(sweep(car, speeds))
+    resp = response(lin, scaled, band=band)
+    if aero_on_road:
+        psd = _linear_on_road(lin, scaled, resp.freq)
+        from scipy.integrate import simpson
+
+        rms_lin = np.sqrt(simpson(psd, x=resp.freq, axis=1))
+    else:
+        psd = resp.psd
+        rms_lin = np.sqrt(resp.variance)
+    eps, be = sampling_error(np.moveaxis(psd, 1, 2), resp.freq, duration)
+    rms_rig = np.array([r.contact_rms for r in runs])
+    return LinearComparison(
+        speed=speeds,
+        rms_rig=rms_rig,
+        rms_linear=np.where(resp.valid[:, None], rms_lin, np.nan),
+        mean_contact=np.array([r.equilibrium_contact for r in runs]),
+        lift_off_share=np.array([r.lift_off_share for r in runs]),
+        any_lift_off_share=np.array([r.any_lift_off_share for r in runs]),
+        bandwidth=be,
+        sampling_error=eps,
+        diverged=np.array([r.diverged for r in runs]),
+        duration=duration,
+        scale=scale,
+        amplitudes=amplitudes,
+        aero_on_road=aero_on_road,
+        runs=runs,
+    )

@@ -44,7 +44,13 @@ from aeroride.core.car import Car
 from aeroride.core.linear import LinearModel, linearise
 from aeroride.core.modes import UNSTABLE_TOL
 from aeroride.core.quasistatic import AXLES, KPH, sweep
-from aeroride.core.response import _COND_LIMIT, DEFAULT_BAND, ResponseResult, frf_direct
+from aeroride.core.response import (
+    _COND_LIMIT,
+    DEFAULT_BAND,
+    LIFT_OFF_SHARE,
+    ResponseResult,
+    frf_direct,
+)
 from aeroride.core.rhpi import Circuit, RhpiResult, rhpi
 from aeroride.core.road import iso8608
 from aeroride.errors import AeroRideError
@@ -60,7 +66,7 @@ __all__ = [
 
 START_POINTS = 1025  # frequency points of the first grid, as response()
 MAX_POINTS = 2**18 + 1
-_BLOCK = 2**17  # (speed, frequency) points of one FRF block: about 17 MB of work arrays
+_BLOCK = 2**14  # (speed, frequency) points of one FRF block: work arrays stay in the cache
 
 
 class StudyError(AeroRideError):
@@ -230,68 +236,115 @@ class _Setup:
     """One setup during evaluation: its linear model and grid state."""
 
     lin: LinearModel | None
+    modal: dict | None = None
     error: str = ""
     valid: np.ndarray | None = None
     npts: int = 0
     var_prev: np.ndarray | None = None
     var: np.ndarray | None = None
-    h2: np.ndarray | None = None  # (n, f, 2) |H|^2 on the current grid
+    h2: np.ndarray | None = None  # (n, 2, f) |H|^2 on the current grid
     change: float = math.inf
     done: bool = False
 
 
-def _stack(lins: Sequence[LinearModel]) -> dict[str, np.ndarray]:
-    names = ("M", "C", "K", "B0", "B1", "A", "B", "Cs", "Ds", "E", "tau")
-    return {n: np.concatenate([getattr(lin, n) for lin in lins]) for n in names}
+_DIRECT = ("M", "C", "K", "B0", "B1", "Cs", "Ds", "E")
 
 
-def _contact_h2(st: dict[str, np.ndarray], omega: np.ndarray, template: LinearModel) -> np.ndarray:
-    """|H|^2 of the contact-load FRF to the front road, delay applied, (rows, f, 2) [N^2/m^2].
+def _modal(lin: LinearModel) -> dict[str, np.ndarray]:
+    """Pole-residue data of every speed, computed once per setup.
+
+    ``H(jw) = sum_k R_k / (jw - lambda_k) + Ds + jw E`` with ``R_k = (Cs v_k)(w_k B)``
+    (:func:`aeroride.core.response.frf`), stored as the real matrix ``wt`` (n, 8, 18) that maps
+    the real and imaginary parts of the 8 pole responses, 1 and w to the real and imaginary parts
+    of the 4 FRF entries (H00, H01, H10, H11). Speeds with an ill-conditioned eigenvector matrix
+    (``ok`` False) keep their matrices for :func:`aeroride.core.response.frf_direct`.
+    """
+    lam, vec = np.linalg.eig(lin.A)
+    n = lam.shape[0]
+    ok = np.linalg.cond(vec) < _COND_LIMIT
+    wt = np.zeros((n, 8, 18))
+    if ok.any():
+        m = int(ok.sum())
+        cv = lin.Cs[ok] @ vec[ok]  # (m, 2, 8)
+        vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8, 2)
+        res = cv[:, :, None, :] * vb.transpose(0, 2, 1)[:, None, :, :]  # (m, out, in, pole)
+        res = res.reshape(m, 4, 8)
+        w = np.zeros((m, 8, 18))
+        w[:, :4, :8], w[:, :4, 8:16] = res.real, -res.imag
+        w[:, 4:, :8], w[:, 4:, 8:16] = res.imag, res.real
+        w[:, :4, 16] = lin.Ds[ok].reshape(m, 4)
+        w[:, 4:, 17] = lin.E[ok].reshape(m, 4)
+        wt[ok] = w
+    out = {"lam": lam, "wt": wt, "ok": ok, "tau": lin.tau}
+    out.update({k: getattr(lin, k) for k in _DIRECT})
+    return out
+
+
+def _stack(modals: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    return {k: np.concatenate([m[k] for m in modals]) for k in modals[0]}
+
+
+def _delay(omega: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """cos and -sin of ``omega * tau`` (rows, f) for a uniform ``omega``; zero where tau = inf.
+
+    By angle addition on blocks of 64 points: exact trigonometry on the block starts and on the
+    64 offsets, one complex product per point (rounding ~1e-16, as direct evaluation).
+    """
+    finite = np.isfinite(tau)
+    t = np.where(finite, tau, 0.0)
+    nf = omega.size
+    step = (omega[-1] - omega[0]) / (nf - 1) if nf > 1 else 0.0
+    nb = -(-nf // 64)
+    starts = omega[0] + step * 64.0 * np.arange(nb)
+    offsets = step * np.arange(64.0)
+    e_start = np.exp(-1j * starts[None, :] * t[:, None])  # (rows, nb)
+    e_off = np.exp(-1j * offsets[None, :] * t[:, None])  # (rows, 64)
+    e = (e_start[:, :, None] * e_off[:, None, :]).reshape(t.size, nb * 64)[:, :nf]
+    e[~finite] = 0.0
+    return e.real, e.imag
+
+
+def _contact_h2(md: dict[str, np.ndarray], omega: np.ndarray, template: LinearModel) -> np.ndarray:
+    """|H|^2 of the contact-load FRF to the front road, delay applied, (rows, 2, f) [N^2/m^2].
 
     The pole-residue form of :func:`aeroride.core.response.frf` and the wheelbase delay of
-    :func:`aeroride.core.response.delayed_sum` (seed eq. 7), in real arithmetic.
+    :func:`aeroride.core.response.delayed_sum` (seed eq. 7), ``H_i = H_i0 + H_i1 exp(-jw tau)``,
+    in real arithmetic: per row one matrix product of the residues (with Ds and E, see
+    :func:`_modal`) and the pole responses laid out with frequency last.
     """
-    a = st["A"]
-    rows, nf = a.shape[0], omega.size
-    lam, vec = np.linalg.eig(a)
-    ok = np.linalg.cond(vec) < _COND_LIMIT
-    h_re = np.empty((rows, nf, 2, 2))
-    h_im = np.empty((rows, nf, 2, 2))
-    if ok.any():
-        cv = st["Cs"][ok] @ vec[ok]  # (m, 2, 8)
-        vb = np.linalg.solve(vec[ok], st["B"][ok].astype(complex))  # (m, 8, 2)
-        res = (cv[:, :, :, None] * vb[:, None, :, :]).transpose(0, 2, 1, 3)  # (m, 8, 2, 2)
-        res = res.reshape(res.shape[0], 8, 4)
-        rr, ri = res.real, res.imag
-        w = np.concatenate(
-            [np.concatenate([rr, ri], axis=2), np.concatenate([-ri, rr], axis=2)], axis=1
-        )  # (m, 16, 8)
-        x = -lam[ok].real[:, None, :]  # 1/(jw - lam) = (x - j y)/(x^2 + y^2)
-        y = omega[None, :, None] - lam[ok].imag[:, None, :]
-        den = x * x + y * y
-        p = np.concatenate([x / den, -y / den], axis=2)  # (m, f, 16)
-        hh = p @ w  # (m, f, 8): real parts of the 4 entries, then imaginary parts
-        m = hh.shape[0]
-        h_re[ok] = hh[:, :, :4].reshape(m, nf, 2, 2) + st["Ds"][ok][:, None]
-        h_im[ok] = (
-            hh[:, :, 4:].reshape(m, nf, 2, 2) + omega[None, :, None, None] * st["E"][ok][:, None]
-        )
-    if (~ok).any():
-        sub = {k: v[~ok] for k, v in st.items()}
-        sub_lin = dataclasses.replace(
-            template, **{k: sub[k] for k in ("M", "C", "K", "B0", "B1", "Cs", "Ds", "E")}
-        )
-        hd = frf_direct(sub_lin, omega / (2 * np.pi))
-        h_re[~ok], h_im[~ok] = hd.real, hd.imag
-    tau = st["tau"]
-    finite = np.isfinite(tau)
-    phase = omega[None, :] * np.where(finite, tau, 0.0)[:, None]
-    c = np.where(finite[:, None], np.cos(phase), 0.0)[:, :, None]
-    s = np.where(finite[:, None], -np.sin(phase), 0.0)[:, :, None]
-    # H = H_f + H_r * (c + j s)
-    re = h_re[..., 0] + h_re[..., 1] * c - h_im[..., 1] * s
-    im = h_im[..., 0] + h_im[..., 1] * c + h_re[..., 1] * s
-    return re * re + im * im
+    lam, ok = md["lam"], md["ok"]
+    rows, nf = lam.shape[0], omega.size
+    x = -lam.real[:, :, None]  # 1/(jw - lambda) = (x - j y) / (x^2 + y^2)
+    y = omega[None, None, :] - lam.imag[:, :, None]
+    inv = y * y
+    inv += x * x
+    np.reciprocal(inv, out=inv)
+    p = np.empty((rows, 18, nf))
+    np.multiply(x, inv, out=p[:, :8])
+    np.multiply(y, inv, out=p[:, 8:16])
+    np.negative(p[:, 8:16], out=p[:, 8:16])
+    p[:, 16] = 1.0
+    p[:, 17] = omega
+    hh = md["wt"] @ p  # (rows, 8, f): real parts of H00, H01, H10, H11, then imaginary parts
+    if not ok.all():
+        bad = ~ok
+        sub = dataclasses.replace(template, **{k: md[k][bad] for k in _DIRECT})
+        hd = frf_direct(sub, omega / (2 * np.pi)).reshape(-1, nf, 4)
+        hh[bad] = np.concatenate([hd.real, hd.imag], axis=2).transpose(0, 2, 1)
+    c, s = _delay(omega, md["tau"])
+    out = np.empty((rows, 2, nf))
+    for i in range(2):  # H_i = H_i0 + H_i1 * (c + j s)
+        r0, r1, m0, m1 = hh[:, 2 * i], hh[:, 2 * i + 1], hh[:, 4 + 2 * i], hh[:, 5 + 2 * i]
+        re = r1 * c
+        re -= m1 * s
+        re += r0
+        im = m1 * c
+        im += r1 * s
+        im += m0
+        np.multiply(re, re, out=out[:, i])
+        im *= im
+        out[:, i] += im
+    return out
 
 
 def _simpson_weights(npts: int, step: float) -> np.ndarray:
@@ -315,15 +368,14 @@ def _evaluate_block(items: list[_Setup], road, band, rtol) -> None:
         new = slice(None) if fresh is None else slice(1, None, 2)  # points not computed yet
         f_new = freq[new]
         speeds = np.concatenate([it.lin.speed for it in active])
-        st = _stack([it.lin for it in active])
+        st = _stack([it.modal for it in active])
         rows = speeds.size
         per_block = max(1, _BLOCK // max(f_new.size, 1))
-        h2 = np.empty((rows, f_new.size, 2))
+        h2 = np.empty((rows, 2, f_new.size))
+        omega = 2 * np.pi * f_new
         for r0 in range(0, rows, per_block):
             sl = slice(r0, r0 + per_block)
-            h2[sl] = _contact_h2(
-                {k: v[sl] for k, v in st.items()}, 2 * np.pi * f_new, active[0].lin
-            )
+            h2[sl] = _contact_h2({k: v[sl] for k, v in st.items()}, omega, active[0].lin)
         weights = _simpson_weights(npts, (band[1] - band[0]) / (npts - 1))
         r0 = 0
         still = []
@@ -334,11 +386,11 @@ def _evaluate_block(items: list[_Setup], road, band, rtol) -> None:
             if it.h2 is None:
                 full = part
             else:
-                full = np.empty((n, npts, 2))
-                full[:, 0::2] = it.h2
-                full[:, 1::2] = part
+                full = np.empty((n, 2, npts))
+                full[:, :, 0::2] = it.h2
+                full[:, :, 1::2] = part
             g = road.temporal_psd(freq, it.lin.speed)  # (n, f)
-            var = np.einsum("f,nf,nfa->na", weights, g, full)
+            var = np.einsum("nf,naf->na", g * weights, full)
             it.h2, it.npts = full, npts
             if it.var is not None:
                 rms0, rms1 = np.sqrt(it.var), np.sqrt(var)
@@ -348,7 +400,7 @@ def _evaluate_block(items: list[_Setup], road, band, rtol) -> None:
                 it.change = float(rel.max())
             it.var_prev, it.var = it.var, var
             if it.var_prev is not None and it.change < rtol:
-                it.done, it.h2 = True, None
+                it.done, it.h2, it.modal = True, None, None
             elif npts >= MAX_POINTS:
                 k = int(np.unravel_index(np.argmax(rel), rel.shape)[0])
                 it.error = (
@@ -363,9 +415,8 @@ def _evaluate_block(items: list[_Setup], road, band, rtol) -> None:
         npts = 2 * npts - 1
 
 
-def _unstable(lin: LinearModel) -> np.ndarray:
+def _unstable(lam: np.ndarray) -> np.ndarray:
     """Any root in the right half plane, per speed (the criterion of core.modes)."""
-    lam = np.linalg.eigvals(lin.A)
     return np.any(lam.real > UNSTABLE_TOL * np.maximum(np.abs(lam), 1.0), axis=1)
 
 
@@ -486,8 +537,9 @@ def _evaluate_cars(cars, circuits, road, speed, band, rtol, keep_sweep) -> list[
             sweeps.append(None)
             continue
         lin = linearise(sw)
-        valid = ~_unstable(lin) & ~np.maximum.accumulate(sw.grounded)
-        items.append(_Setup(lin, valid=valid))
+        modal = _modal(lin)
+        valid = ~_unstable(modal["lam"]) & ~np.maximum.accumulate(sw.grounded)
+        items.append(_Setup(lin, modal=modal, valid=valid))
         sweeps.append(sw)
     _evaluate_block(items, road, band, rtol)
     summaries = []
@@ -537,6 +589,15 @@ def _evaluate_cars(cars, circuits, road, speed, band, rtol, keep_sweep) -> list[
                 + ", ".join(f"{x:.0f}" for x in v)
                 + " km/h"
             )
+        share = np.sqrt(it.var) / sw.contact_load
+        risky = it.valid[:, None] & (share > LIFT_OFF_SHARE)
+        for i, ax in enumerate(AXLES):
+            if risky[:, i].any():
+                top = share[risky[:, i], i].max()
+                warnings.append(
+                    f"{ax} contact-load RMS above 1/3 of the mean load from "
+                    f"{speed[risky[:, i]][0] / KPH:.0f} km/h (up to {top:.0%})"
+                )
         summary.update(
             rms=resp.rms,
             index=index,

@@ -30,6 +30,7 @@ subtracts the shift times the downforce polynomial from the pitch moment, term b
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import math
 import re
@@ -50,7 +51,12 @@ __all__ = [
     "Variation",
     "apply_variations",
     "build_car",
+    "factorial_setups",
     "format_quantity",
+    "latin_hypercube_setups",
+    "level_text",
+    "one_at_a_time_setups",
+    "parse_range",
     "parse_variation",
     "seed_preset",
     "vary",
@@ -619,3 +625,129 @@ def _step_text(value, what: str) -> str:
             "<preset seed>", what, f'expected a length such as "2 mm", got {_describe(value)}'
         )
     return text
+
+
+# --------------------------------------------------------------------------------------------
+# Designs over several keys (the levels are variations; the design itself is in core.study)
+
+
+def _setup_from_levels(name: str, levels: Mapping[str, object], group: str = "") -> Setup:
+    variations = tuple(parse_variation(k, v) for k, v in levels.items())
+    return Setup(name, variations, group, dict(levels))
+
+
+def one_at_a_time_setups(levels: Mapping[str, Sequence]) -> list[Setup]:
+    """Baseline, then each level of each key on its own: ``{"rear.bump_stop_gap": ["5 mm",
+    "7 mm"]}`` gives the baseline and two setups."""
+    from aeroride.core.study import one_at_a_time
+
+    out = []
+    for point in one_at_a_time(levels):
+        if not point:
+            out.append(Setup("baseline", group="baseline"))
+            continue
+        ((key, value),) = point.items()
+        out.append(_setup_from_levels(f"{key} = {value}", point, group=key))
+    return out
+
+
+def factorial_setups(levels: Mapping[str, Sequence]) -> list[Setup]:
+    """Baseline, then every combination of the levels (full factorial)."""
+    from aeroride.core.study import full_factorial
+
+    out = [Setup("baseline", group="baseline")]
+    for i, point in enumerate(full_factorial(levels), start=1):
+        out.append(_setup_from_levels(f"factorial {i}", point, group="factorial"))
+    return out
+
+
+def parse_range(key: str, text: str, file: str = "<range>") -> tuple[str, float, float, str]:
+    """A range ``"LO:HI"`` of a variation, as (kind, low, high, unit).
+
+    ``"4 mm:8 mm"`` (set), ``"-20 %:+20 %"`` (relative, low and high as factors),
+    ``"-1 mm:+1 mm"`` (additive), ``"0.39:0.43"`` (set, bare numbers). High is converted to
+    low's unit.
+    """
+    parts = text.split(":")
+    if len(parts) != 2 or not all(p.strip() for p in parts):
+        raise CarFileError(
+            file, key, f'expected a range LOW:HIGH such as "4 mm:8 mm", got {_describe(text)}'
+        )
+    lo_text, hi_text = (p.strip() for p in parts)
+    # a range of changes: if either end has a sign, both are changes
+    if lo_text.endswith("%") or hi_text.endswith("%"):
+        lo, hi = (
+            parse_variation(key, t if t[0] in "+-" else f"+{t}", file) for t in (lo_text, hi_text)
+        )
+    elif lo_text[0] in "+-" or hi_text[0] in "+-":
+        lo, hi = (
+            parse_variation(key, t if t[0] in "+-" else f"+{t}", file) for t in (lo_text, hi_text)
+        )
+    else:
+        lo, hi = parse_variation(key, lo_text, file), parse_variation(key, hi_text, file)
+    if lo.kind != hi.kind:
+        raise CarFileError(file, key, f"both ends of {_describe(text)} must be of one kind")
+    if lo.kind == "scale":
+        return "scale", lo.amount, hi.amount, ""
+    if lo.kind == "add":
+        (m_lo, u_lo), (m_hi, u_hi) = lo.amount, hi.amount
+        return "add", m_lo, _convert(m_hi, u_hi, u_lo, file, key, text), u_lo
+    values = []
+    for v in (lo.amount, hi.amount):
+        if isinstance(v, int | float):
+            values.append((float(v), ""))
+            continue
+        m = _NUMBER.match(v)
+        if m is None:
+            raise CarFileError(file, key, f"cannot read {_describe(v)} as a number with a unit")
+        values.append((float(m.group(1)), m.group(2)))
+    (m_lo, u_lo), (m_hi, u_hi) = values
+    return "set", m_lo, _convert(m_hi, u_hi, u_lo, file, key, text), u_lo
+
+
+def _convert(mag: float, unit: str, to: str, file: str, key: str, text: str) -> float:
+    if unit == to:
+        return mag
+    if not unit or not to:
+        raise CarFileError(file, key, f"both ends of {_describe(text)} need a unit, or neither")
+    try:
+        return float(
+            ureg.Quantity(mag, parse_unit(unit, file, key)).to(parse_unit(to, file, key)).magnitude
+        )
+    except pint.errors.DimensionalityError:
+        raise CarFileError(
+            file, key, f"the ends of {_describe(text)} differ in dimension"
+        ) from None
+
+
+def level_text(kind: str, value: float, unit: str) -> str:
+    """A design level back as a variation value: set "8 mm", add "+1 mm", scale "+10 %"."""
+    if kind == "scale":
+        return f"{(value - 1.0) * 100.0:+.6g} %"
+    if kind == "add":
+        return f"{value:+.6g}" + (f" {unit}" if unit else "")
+    text = f"{value:.6g}" + (f" {unit}" if unit else "")
+    return f"={text}" if value < 0 else text
+
+
+def latin_hypercube_setups(
+    ranges: Mapping[str, str], n: int, *, seed: int | None = 0, file: str = "<range>"
+) -> list[Setup]:
+    """Baseline, then ``n`` setups sampled by a Latin hypercube over the ranges.
+
+    Parameters
+    ----------
+    ranges : mapping key -> "LOW:HIGH" (see :func:`parse_range`)
+    n : number of sampled setups
+    seed : seed of the sampler (reproducible designs)
+    """
+    from aeroride.core.study import latin_hypercube
+
+    parsed = {k: parse_range(k, v, file) for k, v in ranges.items()}
+    design = latin_hypercube({k: (lo, hi) for k, (_, lo, hi, _) in parsed.items()}, n, seed=seed)
+    out = [Setup("baseline", group="baseline")]
+    for i, point in enumerate(design, start=1):
+        levels = {k: level_text(parsed[k][0], v, parsed[k][3]) for k, v in point.items()}
+        setup = _setup_from_levels(f"lhs {i}", levels, group="latin hypercube")
+        out.append(dataclasses.replace(setup, levels=dict(point)))
+    return out

@@ -1,0 +1,135 @@
+"""Benchmark: the vectorised analysis of the example car against a python-control loop.
+
+Run with ``python benchmarks/bench_analysis.py`` (needs the test extras: python-control).
+
+The vectorised path is ``aeroride.analyze`` (quasi-static sweep, linearisation, contact-load
+response with its grid-convergence search, RHPI) at the seed's 47 speeds (0-230 km/h, 5 km/h).
+The alternative is what one would write by hand: the same sweep and linearisation, then a
+Python loop over the speeds calling python-control's ``frequency_response`` of each
+``LinearModel.to_control(i)`` on the converged frequency grid that ``response`` picked, the
+delay ``exp(-j w tau)`` applied to the rear input, and Simpson's rule over the band, as
+``response`` does. The loop is given the converged grid for free (no grid search), which
+favours it. Timings are the best of a few repeats (``time.perf_counter``).
+"""
+
+from __future__ import annotations
+
+import time
+import tracemalloc
+
+import control
+import numpy as np
+from scipy.integrate import simpson
+
+import aeroride as ar
+from aeroride.core.response import delayed_sum, frf, frf_direct
+
+TARGET_SPEEDUP = 50.0
+
+
+def best_of(fn, repeats: int = 15) -> float:
+    """Best wall time of ``repeats`` calls [s]."""
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def loop_rms(lin, road, freq) -> np.ndarray:
+    """Contact-load RMS per speed by a Python loop over python-control frequency responses."""
+    omega = 2 * np.pi * freq
+    g = road.temporal_psd(freq, lin.speed)  # (n, f)
+    rms = np.zeros((lin.speed.size, 2))
+    for i in range(lin.speed.size):
+        h_io = control.frequency_response(lin.to_control(i), omega).complex  # (2 out, 2 in, f)
+        delay = np.exp(-1j * omega * lin.tau[i]) if np.isfinite(lin.tau[i]) else 0.0
+        h = h_io[:, 0, :] + h_io[:, 1, :] * delay  # (2 out, f)
+        rms[i] = np.sqrt(simpson(np.abs(h) ** 2 * g[i], x=freq, axis=1))
+    return rms
+
+
+def vector_rms(lin, road, freq) -> np.ndarray:
+    """The same RMS, vectorised over speeds and frequencies (what ``response`` does per grid)."""
+    h = delayed_sum(frf(lin, freq), freq, lin.tau)
+    psd = np.abs(h) ** 2 * road.temporal_psd(freq, lin.speed)[:, :, None]
+    return np.sqrt(simpson(psd, x=freq, axis=1))
+
+
+def main() -> None:
+    car = ar.load_car()
+    road = ar.iso8608("C")
+    speeds = ar.default_speeds()  # 0-230 km/h in 5 km/h steps
+    res = ar.analyze(car, road=road, speeds=speeds)  # warm-up (imports, caches)
+    lin, resp = res.linear, res.response
+    freq = resp.freq
+
+    print("aeroride analysis benchmark: F3 example car, ISO 8608 class C")
+    print(
+        f"  speeds                          : {speeds.size} ({speeds[0] * 3.6:.0f}-"
+        f"{speeds[-1] * 3.6:.0f} km/h)"
+    )
+    print(
+        f"  converged frequency grid        : {freq.size} points, {freq[0]:g}-{freq[-1]:g} Hz "
+        f"(last doubling changed the RMS by {resp.grid_change:.2e})"
+    )
+
+    # same RMS by both routes
+    rms_loop = loop_rms(lin, road, freq)
+    moving = resp.speed > 0
+    rel = np.abs(rms_loop[moving] - resp.rms[moving]) / resp.rms[moving]
+    print(f"  max relative RMS difference     : {rel.max():.2e} (loop vs analyze)")
+    assert np.all(rms_loop[~moving] == 0) and np.all(resp.rms[~moving] == 0)
+
+    # full analysis vs sweep + linearise + python-control loop on the converged grid
+    t_full = best_of(lambda: ar.analyze(car, road=road, speeds=speeds))
+
+    def loop_analysis():
+        lin_l = ar.linearise(ar.sweep(car, speeds))
+        return loop_rms(lin_l, road, freq)
+
+    t_loop = best_of(loop_analysis, repeats=5)
+    print(f"  full analysis, vectorised       : {t_full * 1e3:9.1f} ms, of which")
+    sw = ar.sweep(car, speeds)
+    t_sweep = best_of(lambda: ar.sweep(car, speeds))
+    t_lin = best_of(lambda: ar.linearise(sw))
+    t_resp = best_of(lambda: ar.response(lin, road))
+    print(f"    sweep                         : {t_sweep * 1e3:9.1f} ms")
+    print(f"    linearise                     : {t_lin * 1e3:9.1f} ms")
+    print(f"    response (modes, grid search) : {t_resp * 1e3:9.1f} ms")
+    print(f"  sweep + linearise + loop        : {t_loop * 1e3:9.1f} ms")
+    speedup = t_loop / t_full
+    ok = "meets" if speedup >= TARGET_SPEEDUP else "MISSES"
+    print(
+        f"  speed-up (full analysis)        : {speedup:9.1f} x ({ok} the {TARGET_SPEEDUP:.0f} x "
+        "target)"
+    )
+
+    # like for like: the FRF-to-RMS step on one grid
+    t_vec_step = best_of(lambda: vector_rms(lin, road, freq))
+    t_loop_step = best_of(lambda: loop_rms(lin, road, freq), repeats=5)
+    print(f"  RMS on one grid, vectorised     : {t_vec_step * 1e3:9.1f} ms")
+    print(f"  RMS on one grid, control loop   : {t_loop_step * 1e3:9.1f} ms")
+    print(f"  speed-up (one grid)             : {t_loop_step / t_vec_step:9.1f} x")
+
+    # the two internal FRF routes
+    t_frf = best_of(lambda: frf(lin, freq))
+    t_direct = best_of(lambda: frf_direct(lin, freq))
+    diff = np.abs(frf(lin, freq) - frf_direct(lin, freq)).max() / np.abs(frf(lin, freq)).max()
+    print(f"  frf (pole-residue)              : {t_frf * 1e3:9.1f} ms")
+    print(
+        f"  frf_direct (batched solve)      : {t_direct * 1e3:9.1f} ms "
+        f"({t_direct / t_frf:.1f} x frf; max relative difference {diff:.1e})"
+    )
+
+    # peak memory of the vectorised path
+    tracemalloc.start()
+    ar.analyze(car, road=road, speeds=speeds)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    print(f"  peak memory of analyze          : {peak / 2**20:9.1f} MiB (tracemalloc)")
+
+
+if __name__ == "__main__":
+    main()

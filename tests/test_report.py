@@ -1,0 +1,230 @@
+"""``aeroride report``: every file written, a self-contained HTML page, atomic replacement, and a
+car file with an error failing cleanly. Headless Chromium checks the page renders when installed.
+"""
+
+import importlib.util
+import json
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("matplotlib")
+
+import aeroride as ar
+from aeroride import report
+from aeroride.cli.main import main
+from aeroride.errors import AeroRideError
+
+ROOT = Path(__file__).resolve().parents[1]
+SPEEDS = "0:250:25"
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """One report from the command line on a coarse grid, with two circuits."""
+    out = tmp_path_factory.mktemp("cli") / "rep"
+    rc = main(["report", "--out", str(out), "--speeds", SPEEDS, "--circuit", "1", "--circuit", "2"])
+    assert rc == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def res():
+    circuits = ar.seed_circuits()[:2]
+    return ar.analyze(ar.load_car(), circuits, speeds=np.arange(0.0, 251.0, 50.0) / 3.6)
+
+
+class _Refs(HTMLParser):
+    def __init__(self):
+        super().__init__()
+        self.refs: list[tuple[str, str, str]] = []
+        self.tags: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        for k, v in attrs:
+            if k in ("src", "href", "srcset", "data", "action", "poster") and v is not None:
+                self.refs.append((tag, k, v))
+
+
+def test_every_report_file_is_written(built):
+    names = {p.name for p in built.iterdir()}
+    figures = list(report.plots.FIGURES)
+    expected = set(report.REPORT_FILES) | {f"{n}.{e}" for n in figures for e in ("png", "svg")}
+    assert names == expected
+    for n in names:
+        assert (built / n).stat().st_size > 0, n
+    for n in figures:
+        assert (built / f"{n}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert "<svg" in (built / f"{n}.svg").read_text()[:2000]
+    data = json.loads((built / "analysis.json").read_text())
+    assert set(data["rhpi"]) == {"circuit 1", "circuit 2"}
+    assert data["speed_kph"] == pytest.approx(list(range(0, 251, 25)))
+    header = (built / "sweep.csv").read_text().splitlines()[0]
+    assert header.startswith("speed_kph,ride_height_front_mm")
+    # no temporary or old directories left next to the report
+    assert [p.name for p in built.parent.iterdir()] == ["rep"]
+
+
+def test_html_is_self_contained(built):
+    text = (built / "report.html").read_text()
+    parser = _Refs()
+    parser.feed(text)
+    imgs = [v for tag, k, v in parser.refs if tag == "img"]
+    assert len(imgs) == len(report.plots.FIGURES)
+    for tag, key, value in parser.refs:
+        if key == "href":
+            assert value.startswith("#"), (tag, key, value[:80])
+        else:
+            assert value.startswith("data:image/png;base64,"), (tag, key, value[:80])
+    assert "link" not in parser.tags and "script" not in parser.tags and "iframe" not in parser.tags
+    assert not re.search(r"(src|href)\s*=\s*[\"']?\s*(https?:|//|file:)", text, re.I)
+    assert "url(" not in text and "@import" not in text
+    assert "http://" not in text and "https://" not in text
+
+
+def test_html_content(built):
+    text = (built / "report.html").read_text()
+    data = json.loads((built / "analysis.json").read_text())
+    assert f"aeroride {ar.__version__}" in text
+    assert re.search(r"\d{4}-\d\d-\d\d \d\d:\d\d UTC", text)
+    assert "F3 example" in text
+    # the RHPI table, in kN*km/h
+    for name, row in data["rhpi"].items():
+        assert name in text
+        for col in ("front", "rear", "average"):
+            assert f"{row[col] * 1e-3:.1f}" in text
+    # the quasi-static summary and the car inputs as parsed
+    assert "Bump-stop contact speed [km/h]" in text
+    assert f"{data['bump_stop_contact_kph']['front']:.1f}" in text
+    assert "[chassis]" in text and "sprung_mass = &quot;512 kg&quot;" in text
+    for w in data["warnings"]:
+        assert w.replace("'", "&#x27;") in text or w in text
+
+
+def test_toml_echo_round_trips():
+    import tomllib
+
+    doc = ar.load_car().meta["document"]
+    assert tomllib.loads(report.toml_text(doc)) == doc
+
+
+def test_report_replaces_a_previous_report_atomically(res, tmp_path, monkeypatch):
+    out = tmp_path / "rep"
+    monkeypatch.setattr(report, "figure_names", lambda r: ["downforce", "rhpi_bars"])
+    report.write_report(res, out)
+    (out / "stale.txt").write_text("from an older run")
+    first = (out / "report.html").read_text()
+
+    # an interrupted second run leaves the first report as it was, and no temporary files
+    def boom(r, name, circuits=None):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report.plots, "figure", boom)
+    with pytest.raises(KeyboardInterrupt):
+        report.write_report(res, out)
+    assert (out / "report.html").read_text() == first
+    assert (out / "stale.txt").exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
+
+    monkeypatch.undo()
+    monkeypatch.setattr(report, "figure_names", lambda r: ["downforce"])
+    report.write_report(res, out)
+    assert not (out / "stale.txt").exists()  # replaced as a whole
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]
+    assert (out / "report.html").stat().st_mode & 0o044  # readable, not mkstemp-private
+
+
+def test_refuses_to_replace_other_directories(res, tmp_path):
+    (tmp_path / "precious").mkdir()
+    (tmp_path / "precious" / "thesis.tex").write_text("do not delete")
+    with pytest.raises(AeroRideError, match="refusing to replace"):
+        report.write_report(res, tmp_path / "precious")
+    assert (tmp_path / "precious" / "thesis.tex").read_text() == "do not delete"
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(AeroRideError, match="not a directory"):
+        report.write_report(res, tmp_path / "afile")
+
+
+def test_bad_car_file_fails_cleanly(tmp_path, capsys):
+    car = tmp_path / "bad.toml"
+    text = (
+        ar.example_car_path().read_text().replace('sprung_mass = "512 kg"', 'sprung_mass = "lots"')
+    )
+    car.write_text(text)
+    out = tmp_path / "rep"
+    assert main(["report", str(car), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("aeroride: error: ") and err.count("\n") == 1, err
+    assert "sprung_mass" in err
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] == ["bad.toml"]
+
+    # a previous good report survives a failing run
+    out.mkdir()
+    (out / "report.html").write_text("good")
+    assert main(["report", str(car), "--out", str(out)]) == 1
+    assert (out / "report.html").read_text() == "good"
+
+
+def test_bad_options_fail_cleanly(tmp_path, capsys):
+    out = tmp_path / "rep"
+    assert main(["report", "--out", str(out), "--road-class", "Z"]) == 1
+    assert "road class" in capsys.readouterr().err
+    assert main(["report", "--out", str(out), "--circuit", "nowhere"]) == 1
+    assert "unknown circuit" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_cli_prints_where_and_is_quiet_off_a_terminal(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(report, "figure_names", lambda r: ["downforce"])
+    out = tmp_path / "rep"
+    assert main(["report", "--out", str(out), "--speeds", "0:100:50", "--circuit", "x=10-90"]) == 0
+    cap = capsys.readouterr()
+    assert cap.err == ""  # no progress bar when not on a terminal
+    assert str(out / "report.html") in cap.out
+
+
+def _screenshot_tool():
+    spec = importlib.util.spec_from_file_location(
+        "screenshot_report", ROOT / "tools" / "screenshot_report.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+def test_report_renders_in_headless_chromium(built, tmp_path):
+    tool = _screenshot_tool()
+    if tool.find_chromium() is None:
+        pytest.skip("chromium not installed (apt-get install chromium)")
+    png = tool.screenshot(built / "report.html", tmp_path / "shot.png", height=2000)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert tool.count_images(built / "report.html") == (len(report.plots.FIGURES), 0)
+    # the probe does see a broken image
+    bad = tmp_path / "bad.html"
+    bad.write_text('<html><body><img src="data:image/png;base64,AAAA"></body></html>')
+    assert tool.count_images(bad) == (1, 1)
+
+
+def test_grounded_car_still_gets_a_report(tmp_path, capsys, monkeypatch):
+    """Circuits whose window reaches over grounded speeds are left out of the RHPI, with a note."""
+    text = ar.example_car_path().read_text()
+    text = text.replace('f = "-0.012 /mm"', 'f = "-0.05 /mm"')
+    text = text.replace('static_ride_height = "25 mm"', 'static_ride_height = "12 mm"')
+    car = tmp_path / "low.toml"
+    car.write_text(text)
+    monkeypatch.setattr(report, "figure_names", lambda r: ["contact_load_rms"])
+    out = tmp_path / "rep"
+    argv = ["report", str(car), "--out", str(out), "--speeds", "0:250:10"]
+    assert main([*argv, "--circuit", "1", "--circuit", "slow=40-120"]) == 0
+    data = json.loads((out / "analysis.json").read_text())
+    assert data["ground_contact_kph"] is not None
+    assert list(data["rhpi"]) == ["slow"]
+    assert any(w.startswith("no RHPI for circuit 'circuit 1'") for w in data["warnings"])
+    assert "no RHPI for circuit" in (out / "report.html").read_text()
+    assert "no RHPI for circuit" in capsys.readouterr().out

@@ -1,0 +1,439 @@
+"""Setup studies: variations of car-file keys, designs, the batched evaluation and its paths.
+
+Reference values come from outside the study code: the example car file's own values with the
+arithmetic done by hand, closed forms of the aero balance (CzF = Cz - Cm, MODEL.md section 2),
+the single analysis of a car loaded from an edited TOML text (``aeroride.analyze``), and the
+core's own FRF (``aeroride.core.response.frf``) for the batched one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import re
+
+import numpy as np
+import pytest
+
+import aeroride as ar
+from aeroride.cli.main import main
+from aeroride.core import study as st
+from aeroride.core.response import delayed_sum, frf
+from aeroride.io.carfile import car_from_dict, loads_car
+from aeroride.io.units import CarFileError
+from aeroride.io.variations import (
+    BALANCE_SHIFT,
+    Setup,
+    apply_variations,
+    build_car,
+    factorial_setups,
+    latin_hypercube_setups,
+    parse_range,
+    seed_preset,
+    vary,
+)
+
+MM = 1e-3
+N_PER_MM = 1e3
+
+
+@pytest.fixture(scope="module")
+def car():
+    return ar.load_car()
+
+
+@pytest.fixture(scope="module")
+def circuits():
+    return ar.seed_circuits()
+
+
+@pytest.fixture(scope="module")
+def seed_study(car, circuits):
+    setups = seed_preset(car)
+    res = st.run_study(
+        setups,
+        functools.partial(build_car, car),
+        circuits,
+        names=[s.name for s in setups],
+        groups=[s.group for s in setups],
+    )
+    return setups, res
+
+
+# --------------------------------------------------------------------------------------------
+# Variations, checked by hand against the values of aeroride/data/f3.toml
+
+
+def test_relative_variations_by_hand(car):
+    # f3.toml: front spring_rate = "290 N/mm", rear = "470 N/mm"
+    up = build_car(car, [vary("front.spring_rate", "+10 %")])
+    assert up.front.springs[0].rate == pytest.approx(319.0 * N_PER_MM, rel=1e-12)
+    down = build_car(car, [vary("rear.spring_rate", "-5%")])
+    assert down.rear.springs[0].rate == pytest.approx(446.5 * N_PER_MM, rel=1e-12)
+    both = build_car(car, [vary("*.spring_rate", "x1.2")])
+    assert both.front.springs[0].rate == pytest.approx(348.0 * N_PER_MM, rel=1e-12)
+    assert both.rear.springs[0].rate == pytest.approx(564.0 * N_PER_MM, rel=1e-12)
+    # a list scales entry by entry: front bump-stop force [0, 57, 228, 570, 1064] N
+    stiff = build_car(car, [vary("front.bump_stop.force", "+20 %")])
+    np.testing.assert_allclose(
+        stiff.front.springs[0].bump_stop.force, [0, 68.4, 273.6, 684, 1276.8]
+    )
+
+
+def test_additive_and_set_variations_by_hand(car):
+    # rear bump_stop_gap = "6 mm", front static_ride_height = "25 mm", balance c0 = 0.41
+    gap = build_car(car, [vary("rear.bump_stop_gap", "+1 mm")])
+    assert gap.rear.springs[0].bump_stop_gap == pytest.approx(7.0 * MM)
+    low = build_car(car, [vary("front.static_ride_height", "-1.5 mm")])
+    assert low.front.static_ride_height == pytest.approx(23.5 * MM)
+    bal = build_car(car, [vary("aero.balance.c0", "+0.02")])
+    assert bal.aero.balance.c0 == pytest.approx(0.43)
+    inch = build_car(car, [vary("rear.bump_stop_gap", "0.25 in")])  # 6.35 mm
+    assert inch.rear.springs[0].bump_stop_gap == pytest.approx(6.35 * MM)
+    neg = build_car(car, [vary("aero.downforce.f", "=-0.010 /mm")])
+    assert neg.aero.downforce.f == pytest.approx(-10.0)  # [1/m]
+    one = build_car(car, [vary("front.bump_stop.force[3]", "600 N")])
+    assert one.front.springs[0].bump_stop.force[3] == 600.0
+    mr = build_car(car, [vary("front.motion_ratio", "+0.05")])
+    assert mr.front.springs[0].motion_ratio == pytest.approx(0.80)
+
+
+def test_variation_never_mutates(car):
+    doc_before = json.dumps(car.meta["document"], sort_keys=True)
+    new = build_car(car, [vary("front.spring_rate", "+10 %"), vary(BALANCE_SHIFT, "+0.02")])
+    assert new is not car
+    assert json.dumps(car.meta["document"], sort_keys=True) == doc_before
+    assert car.front.springs[0].rate == pytest.approx(290.0 * N_PER_MM)
+    out = apply_variations(car.meta["document"], [vary("rear.bump_stop_gap", "9 mm")])
+    assert out["rear"]["bump_stop_gap"] == "9 mm"
+    assert car.meta["document"]["rear"]["bump_stop_gap"] == "6 mm"
+
+
+def _pitch_moment_doc(car, sign: str) -> dict:
+    """The example car with its aero balance rewritten as a pitch-moment polynomial.
+
+    Cm (nose-up) = CzR = (1 - balance) * Cz, approximated here by a made-up polynomial: the
+    test only needs *some* Cm map to shift.
+    """
+    doc = json.loads(json.dumps(car.meta["document"]))
+    del doc["aero"]["balance"]
+    s = 1.0 if sign == "nose-up" else -1.0
+    doc["aero"]["pitch_moment"] = {
+        "c0": s * 2.1,
+        "f": f"{s * 0.004} /mm",
+        "r": f"{s * -0.006} /mm",
+        "rr": f"{s * -1e-4} /mm^2",
+    }
+    doc["aero"]["pitch_moment_sign"] = sign
+    return doc
+
+
+@pytest.mark.parametrize("sign", ["nose-up", "nose-down"])
+def test_balance_shift_with_pitch_moment_keeps_total(car, sign):
+    base = car_from_dict(_pitch_moment_doc(car, sign), "pm.toml")
+    moved = build_car(base, [vary(BALANCE_SHIFT, "+0.02")])
+    hf = np.array([0.015, 0.025, 0.030])
+    hr = np.array([0.030, 0.050, 0.060])
+    f0, r0, _, _ = base.aero.axle_coefficients(hf, hr)
+    f1, r1, _, _ = moved.aero.axle_coefficients(hf, hr)
+    cz = f0 + r0
+    np.testing.assert_allclose(f1 + r1, cz, rtol=1e-12)  # constant total downforce
+    np.testing.assert_allclose(f1 / cz - f0 / cz, 0.02, rtol=1e-9)  # balance +0.02 everywhere
+
+
+def test_balance_shift_with_balance_polynomial(car):
+    moved = build_car(car, [vary(BALANCE_SHIFT, "-0.03")])
+    assert moved.aero.balance.c0 == pytest.approx(0.38)
+    assert moved.aero.downforce == car.aero.downforce
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "bad_key", "words"),
+    [
+        ("rear.bump_stop_gp", "8 mm", "rear.bump_stop_gp", "did you mean 'bump_stop_gap'"),
+        ("aero.balanc.c0", "+0.1", "aero.balanc", "did you mean 'balance'"),
+        ("rear.bump_stop_gap", "8 N", "rear.bump_stop_gap", "expected a length"),
+        ("rear.bump_stop_gap", "8 blorps", "rear.bump_stop_gap", 'cannot read the unit "blorps"'),
+        ("front.spring_rate", "+10", "front.spring_rate", "has a unit"),
+        ("front.spring_rate", "+1 mm", "front.spring_rate", "differ in dimension"),
+        ("rear.bump_stop_gap", "10 %", "rear.bump_stop_gap", "needs its sign"),
+        ("front.bump_stop.force", "+1 N", "front.bump_stop.force", "is a list"),
+        ("front.spring_rate.x", "1", "front.spring_rate", "not a table"),
+        ("chassis.gravity", "+1 m/s^2", "chassis.gravity", "not given in the car file"),
+        ("aero.balance.c0", "+0.7", "aero.balance.c0", "between 0 and 1"),
+        ("front.motion_ratio", "0.8 mm", "front.motion_ratio", "bare number"),
+    ],
+)
+def test_bad_variations_name_the_key(car, key, value, bad_key, words):
+    with pytest.raises(CarFileError) as info:
+        build_car(car, [vary(key, value)])
+    assert info.value.key == bad_key
+    assert words in str(info.value)
+
+
+# --------------------------------------------------------------------------------------------
+# Designs
+
+
+def test_designs():
+    assert st.one_at_a_time({"a": [1, 2], "b": [3]}) == [{}, {"a": 1}, {"a": 2}, {"b": 3}]
+    ff = st.full_factorial({"a": [1, 2], "b": [3, 4, 5]})
+    assert len(ff) == 6 and ff[0] == {"a": 1, "b": 3} and ff[-1] == {"a": 2, "b": 5}
+    n = 20
+    lhs = st.latin_hypercube({"x": (4.0, 8.0), "y": (-1.0, 1.0)}, n, seed=3)
+    assert lhs == st.latin_hypercube({"x": (4.0, 8.0), "y": (-1.0, 1.0)}, n, seed=3)
+    for key, (lo, hi) in {"x": (4.0, 8.0), "y": (-1.0, 1.0)}.items():
+        v = np.array([p[key] for p in lhs])
+        strata = np.floor((v - lo) / (hi - lo) * n).astype(int)
+        assert sorted(strata) == list(range(n))  # one sample in each of n strata
+    with pytest.raises(st.StudyError):
+        st.latin_hypercube({"x": (2.0, 1.0)}, 4)
+
+
+def test_design_setups_build(car):
+    fac = factorial_setups(
+        {"rear.bump_stop_gap": ["5 mm", "7 mm"], "front.spring_rate": ["-10 %", "+10 %"]}
+    )
+    assert [s.name for s in fac][:2] == ["baseline", "factorial 1"] and len(fac) == 5
+    last = build_car(car, fac[-1])
+    assert last.rear.springs[0].bump_stop_gap == pytest.approx(7 * MM)
+    assert last.front.springs[0].rate == pytest.approx(319 * N_PER_MM)
+    assert parse_range("front.spring_rate", "-20%:+20%") == ("scale", 0.8, 1.2, "")
+    kind, lo, hi, unit = parse_range("rear.bump_stop_gap", "4 mm:0.8 cm")
+    assert (kind, lo, unit) == ("set", 4.0, "mm") and hi == pytest.approx(8.0)
+    lhs = latin_hypercube_setups(
+        {"rear.bump_stop_gap": "4 mm:8 mm", "front.spring_rate": "-20%:+20%"}, 5
+    )
+    for s in lhs[1:]:
+        c = build_car(car, s)
+        assert 4 * MM <= c.rear.springs[0].bump_stop_gap <= 8 * MM
+        assert c.rear.springs[0].bump_stop_gap == pytest.approx(
+            s.levels["rear.bump_stop_gap"] * MM, rel=1e-5
+        )
+        assert c.front.springs[0].rate == pytest.approx(
+            290e3 * s.levels["front.spring_rate"], rel=1e-5
+        )
+
+
+def test_seed_preset(car):
+    setups = seed_preset(car, {"ride_height": "3 mm", "spring_rate": 10})
+    names = [s.name for s in setups]
+    assert names[0] == "baseline" and len(setups) == 13
+    assert "front ride height +3 mm" in names and "stiff suspension +10 %" in names
+    stiff = build_car(car, setups[names.index("stiff suspension +10 %")])
+    assert stiff.front.springs[0].rate == pytest.approx(319 * N_PER_MM)
+    assert stiff.rear.springs[0].rate == pytest.approx(517 * N_PER_MM)
+
+
+# --------------------------------------------------------------------------------------------
+# The study equals single analyses of edited car files
+
+
+def _edited(text: str, old: str, new: str) -> str:
+    assert text.count(old) == 1, old
+    return text.replace(old, new)
+
+
+def test_one_at_a_time_equals_single_analyses(seed_study, circuits):
+    _, res = seed_study
+    text = ar.example_car_path().read_text()
+    edits = {
+        "baseline": [],
+        "front ride height +2 mm": [
+            ('static_ride_height = "25 mm"', 'static_ride_height = "27 mm"')
+        ],
+        "rear bump-stop gap -1 mm": [('bump_stop_gap = "6 mm"', 'bump_stop_gap = "5 mm"')],
+        "aero balance +0.02 (forward)": [("balance = { c0 = 0.41,", "balance = { c0 = 0.43,")],
+        "soft suspension -20 %": [
+            ('spring_rate = "290 N/mm"', 'spring_rate = "232 N/mm"'),
+            ('spring_rate = "470 N/mm"', 'spring_rate = "376 N/mm"'),
+        ],
+    }
+    for name, changes in edits.items():
+        t = text
+        for old, new in changes:
+            t = _edited(t, old, new)
+        ref = ar.analyze(loads_car(t), circuits)
+        i = res.names.index(name)
+        assert res.errors[i] == ""
+        assert res.frequency_points[i] == ref.response.freq.size
+        np.testing.assert_allclose(res.rms[i], ref.response.rms, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(res.index[i], ref.rhpi.index, rtol=1e-9)
+        np.testing.assert_allclose(res.mean[i], ref.rhpi.mean, rtol=1e-9)
+        np.testing.assert_allclose(res.cz[i], ref.sweep.cz, rtol=1e-12)
+        np.testing.assert_allclose(res.axle_rate[i], ref.sweep.axle_rate, rtol=1e-12)
+
+
+def test_changes_and_ranking(seed_study):
+    _, res = seed_study
+    assert np.all(res.change[res.baseline] == 0)
+    np.testing.assert_allclose(
+        res.change_pct, 100 * (res.index - res.index[0]) / res.index[0], rtol=1e-12
+    )
+    rank = res.rank()
+    for c in range(len(res.circuits)):
+        assert sorted(rank[:, c]) == list(range(1, res.size + 1))
+        order = np.argsort(res.index[:, c, 2])
+        assert rank[order[0], c] == 1
+    # seed section 5: a softer suspension lowers the RHPI, a stiffer one raises it
+    soft, stiff = (
+        res.names.index("soft suspension -20 %"),
+        res.names.index("stiff suspension +20 %"),
+    )
+    assert np.all(res.change[soft, :, 2] < 0) and np.all(res.change[stiff, :, 2] > 0)
+
+
+@pytest.mark.parametrize("direct", [False, True])
+def test_batched_frf_equals_core_frf(monkeypatch, direct):
+    """The study's real-arithmetic pole-residue FRF (or its direct fallback) against
+    response.frf, with and without tyre damping."""
+    from tests.conftest import make_car
+
+    if direct:  # every speed "ill-conditioned": the frf_direct fallback
+        monkeypatch.setattr(st, "_COND_LIMIT", 0.0)
+    for tyre_damping in ((0.0, 0.0), (150.0, 180.0)):
+        car = make_car(tyre_damping=tyre_damping)
+        lin = ar.linearise(ar.sweep(car, np.array([0.0, 20.0, 45.0, 70.0])))
+        freq = np.linspace(0.1, 60.0, 301)
+        ref = np.abs(delayed_sum(frf(lin, freq), freq, lin.tau)) ** 2  # (n, f, 2)
+        modal = st._modal(lin)
+        assert modal["ok"].all() != direct
+        stacked = st._stack([modal, modal])
+        got = st._contact_h2(stacked, 2 * np.pi * freq, lin)  # (2n, 2, f)
+        for k in range(2):
+            part = got[k * 4 : (k + 1) * 4].transpose(0, 2, 1)
+            np.testing.assert_allclose(part, ref, rtol=1e-10, atol=1e-12 * ref.max())
+
+
+def test_failed_setups_are_recorded(car, circuits):
+    setups = [Setup("baseline"), Setup("bad", (vary("aero.balance.c0", "+0.9"),))]
+    res = st.run_study(setups, functools.partial(build_car, car), circuits[:1], keep_sweep=False)
+    assert res.errors[0] == "" and "between 0 and 1" in res.errors[1]
+    assert np.all(np.isnan(res.index[1])) and np.isfinite(res.index[0]).all()
+    assert res.rank()[1, 0] == 2 and res.cz is None
+
+
+# --------------------------------------------------------------------------------------------
+# In-process, process pool and Dask give identical results
+
+
+def _small_study(car):
+    setups = [
+        Setup("baseline"),
+        Setup("gap", (vary("rear.bump_stop_gap", "+1 mm"),)),
+        Setup("soft", (vary("*.spring_rate", "-10 %"),)),
+        Setup("bal", (vary(BALANCE_SHIFT, "-0.02"),)),
+        Setup("bad", (vary("rear.bump_stop_gap", "=-1 mm"),)),
+    ]
+    return setups, functools.partial(build_car, car)
+
+
+def _assert_identical(a, b):
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray):
+            assert np.array_equal(x, y, equal_nan=True), f.name
+        else:
+            assert x == y, f.name
+
+
+def test_process_pool_identical(car, circuits):
+    setups, make = _small_study(car)
+    ref = st.run_study(setups, make, circuits, block=3)
+    pool = st.run_study(setups, make, circuits, workers=2, chunk_size=2)
+    _assert_identical(ref, pool)
+    assert ref.errors[-1] and not any(ref.errors[:-1])
+
+
+def test_dask_identical(car, circuits):
+    distributed = pytest.importorskip("dask.distributed")
+    setups, make = _small_study(car)
+    ref = st.run_study(setups, make, circuits)
+    with (
+        distributed.LocalCluster(
+            n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
+        got = st.run_study(setups, make, circuits, scheduler=client, chunk_size=2)
+    _assert_identical(ref, got)
+
+
+def test_progress_callback(car, circuits):
+    setups, make = _small_study(car)
+    seen = []
+    st.run_study(
+        setups[:3], make, circuits[:1], chunk_size=1, progress=lambda d, t: seen.append((d, t))
+    )
+    assert seen == [(1, 3), (2, 3), (3, 3)]
+
+
+# --------------------------------------------------------------------------------------------
+# Command line
+
+
+def test_cli_seed_preset_writes_everything(tmp_path, capsys):
+    out = tmp_path / "study"
+    assert (
+        main(["study", "--preset", "seed", "--out", str(out), "--circuit", "1", "--circuit", "5"])
+        == 0
+    )
+    text = capsys.readouterr().out
+    assert "soft suspension -20 %" in text and "Best per circuit" in text
+    for name in (
+        "study.csv",
+        "study_rms.csv",
+        "study.json",
+        "study.html",
+        "fig11_rms.png",
+        "fig12_aero.png",
+        "fig13_stiffness.png",
+        "fig14_rhpi.png",
+        "tornado.png",
+    ):
+        assert (out / name).stat().st_size > 0, name
+    data = json.loads((out / "study.json").read_text())
+    assert len(data["setups"]) == 13 and set(data["circuits"]) == {"circuit 1", "circuit 5"}
+    assert data["setups"][0]["rhpi"]["circuit 1"]["change_pct"]["average"] == 0.0
+    rows = (out / "study.csv").read_text().strip().splitlines()
+    assert len(rows) == 1 + 13 * 2
+    page = (out / "study.html").read_text()
+    assert page.count("data:image/png;base64,") == 5
+    assert not re.search(r"""(src|href)=["']?(https?:|//)""", page)  # self-contained
+
+
+def test_cli_vary_lhs_and_errors(tmp_path, capsys):
+    rc = main(
+        [
+            "study",
+            "--vary",
+            "rear.bump_stop_gap=8 mm",
+            "--vary",
+            "front.spring_rate=+10 %,rear.spring_rate=+10 %",
+            "--lhs",
+            "2",
+            "--range",
+            "rear.bump_stop_gap=4 mm:8 mm",
+            "--circuit",
+            "2",
+            "--out",
+            str(tmp_path),
+            "--no-figures",
+        ]
+    )
+    assert rc == 0
+    data = json.loads((tmp_path / "study.json").read_text())
+    assert [s["name"] for s in data["setups"]][:3] == [
+        "baseline",
+        "rear.bump_stop_gap 8 mm",
+        "front.spring_rate +10 %; rear.spring_rate +10 %",
+    ]
+    assert len(data["setups"]) == 5 and not (tmp_path / "study.html").exists()
+    capsys.readouterr()
+    assert main(["study", "--vary", "rear.bump_stop_gp=8 mm"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "rear.bump_stop_gp" in err and "did you mean 'bump_stop_gap'" in err
+    assert main(["study", "--vary", "rear.bump_stop_gap=8 N"]) == 1
+    assert "rear.bump_stop_gap: expected a length" in capsys.readouterr().err
