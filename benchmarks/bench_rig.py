@@ -40,27 +40,41 @@ def one_run(car, v, duration):
     wall, res = _timed(lambda: rig.simulate(car, v, inp), repeat=3)
     # integration only: the input sampled and the right-hand side built beforehand
     x0 = rig.equilibrium_state(car, v)
-    n_warm, n_steps, t_half = rig._grid(inp, 1e-3, 1)
+    _, n_steps, t_half = rig._grid(inp, 1e-3, 1)
     u, du = inp.sample(t_half)
     opts = dict(lift_off=True, aero="map", aero_on_road=False, aeromap_range="default")
     wall_int, _ = _timed(
-        lambda: rig._integrate(car, np.array([v]), x0[None], u[:, :, None], du[:, :, None],
-                               n_steps, 1e-3, 1, opts, False),  # fmt: skip
+        lambda: rig._integrate(
+            car,
+            np.array([v]),
+            x0[None],
+            u[:, :, None],
+            du[:, :, None],
+            n_steps,
+            1e-3,
+            1,
+            opts,
+            False,
+        ),
         repeat=3,
     )
     rig_time = n_steps * 1e-3
     print(f"one run: {duration:.0f} s recorded (+{inp.warmup:.0f} s warm-up) at 1 ms, output 1 kHz")
-    print(f"  whole call   {wall:6.2f} s wall  -> {duration / wall:6.1f} rig-s per wall-s "
-          f"(target: {duration:.0f} s in < 2 s)")  # fmt: skip
+    print(
+        f"  whole call   {wall:6.2f} s wall  -> {duration / wall:6.1f} rig-s per wall-s "
+        f"(target: {duration:.0f} s in < 2 s)"
+    )
     print(f"  integration  {wall_int:6.2f} s wall  -> {rig_time / wall_int:6.1f} rig-s per wall-s")
     return res
 
 
 def batch(car, speeds, duration):
-    inputs = [rig.road_input(ar.iso8608("C"), v, car.wheelbase, duration=duration, seed=1)
-              for v in speeds]  # fmt: skip
+    inputs = [
+        rig.road_input(ar.iso8608("C"), v, car.wheelbase, duration=duration, seed=i)
+        for i, v in enumerate(speeds)
+    ]
     total = duration * len(speeds)
-    print(f"batch: {len(speeds)} runs of {duration:.0f} s")
+    print(f"batch: {len(speeds)} runs of {duration:.0f} s (speeds 100-230 km/h, own seeds)")
     for vec in (False, True):
         wall, _ = _timed(lambda vec=vec: rig.simulate_batch(car, speeds, inputs, vectorise=vec))
         name = "numpy arrays over runs" if vec else "loop of float runs   "
@@ -69,14 +83,18 @@ def batch(car, speeds, duration):
 
 def versus_solve_ivp(car, v, duration, reference):
     inp = rig.road_input(ar.iso8608("C"), v, car.wheelbase, duration=60.0, seed=1)
-    n_warm, n_steps, t_half = rig._grid(inp, 1e-3, 1)
+    _, _, t_half = rig._grid(inp, 1e-3, 1)
     u, du = inp.sample(t_half)
     su = CubicSpline(t_half, u)
     sdu = CubicSpline(t_half, du)
     x0 = rig.equilibrium_state(car, v)
-    qs, inv_v, fa = rig._setup(car, np.array([v]), "map", x0[None])
-    st = rig._Setup(qs=float(qs[0]), inv_v=float(inv_v[0]), fa_const=(0.0, 0.0),
-                    window=rig._window(car, "default"))  # fmt: skip
+    qs, inv_v, _ = rig._setup(car, np.array([v]), "map", x0[None])
+    st = rig._Setup(
+        qs=float(qs[0]),
+        inv_v=float(inv_v[0]),
+        fa_const=(0.0, 0.0),
+        window=rig._window(car, "default"),
+    )
     rhs = rig._make_rhs(car, st, lift_off=True, aero_on_road=False, vector=False)
 
     def f(t, x):
@@ -91,8 +109,11 @@ def versus_solve_ivp(car, v, duration, reference):
     ref = reference.contact[reference.time < duration]
     ref_rms = ref.std(axis=0)
     print(f"solve_ivp on {duration:.0f} s (+{inp.warmup:.0f} s warm-up), same right-hand side:")
-    for method, kw in (("RK45", dict(rtol=1e-6, atol=1e-9)), ("DOP853", dict(rtol=1e-6,
-                       atol=1e-9)), ("LSODA", dict(rtol=1e-6, atol=1e-9))):  # fmt: skip
+    for method, kw in (
+        ("RK45", dict(rtol=1e-6, atol=1e-9)),
+        ("DOP853", dict(rtol=1e-6, atol=1e-9)),
+        ("LSODA", dict(rtol=1e-6, atol=1e-9)),
+    ):
         t_start = time.perf_counter()
         sol = solve_ivp(f, (t0, duration), x0, method=method, t_eval=t_eval, **kw)
         wall = time.perf_counter() - t_start
@@ -103,8 +124,10 @@ def versus_solve_ivp(car, v, duration, reference):
 
         fc = equations_of_motion(car, v, x[:, :4], x[:, 4:], road, droad, lift_off=True)[1]
         diff = np.abs(fc.std(axis=0) / ref_rms - 1).max()
-        print(f"  {method:7s} {wall:6.2f} s wall  -> {(duration + inp.warmup) / wall:6.2f} "
-              f"rig-s per wall-s, {sol.nfev} evaluations, contact RMS vs RK4 1 ms: {diff:.1e}")  # fmt: skip
+        print(
+            f"  {method:7s} {wall:6.2f} s wall  -> {(duration + inp.warmup) / wall:6.2f} "
+            f"rig-s per wall-s, {sol.nfev} evaluations, contact RMS vs RK4 1 ms: {diff:.1e}"
+        )
 
 
 def main() -> None:
@@ -114,8 +137,8 @@ def main() -> None:
     car = ar.load_car()
     v = 200 / 3.6
     res = one_run(car, v, 60.0)
-    n = 8 if args.quick else 32
-    batch(car, np.linspace(100, 230, n) / 3.6, 20.0 if args.quick else 60.0)
+    for n in (16,) if args.quick else (16, 128):
+        batch(car, np.linspace(100, 230, n) / 3.6, 5.0 if args.quick else 10.0)
     versus_solve_ivp(car, v, 2.0 if args.quick else 10.0, res)
 
 

@@ -53,7 +53,13 @@ def main() -> None:
     p.add_argument("--setups", type=int, default=200, help="setups of the vectorised/pool runs")
     p.add_argument("--naive", type=int, default=40, help="setups of the naive analyze() loop")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 2)
-    p.add_argument("--full", type=int, default=0, metavar="N", help="also a pool run of N setups")
+    p.add_argument(
+        "--full",
+        type=int,
+        default=0,
+        metavar="N",
+        help="only a pool run of N setups, with the peak memory of this fresh process",
+    )
     args = p.parse_args()
 
     car = ar.load_car()
@@ -68,28 +74,34 @@ def main() -> None:
         f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}"
     )
 
+    if args.full:
+        _full(args, car, circuits, speeds, make)
+        return
+
     # warm-up (imports, caches)
     st.run_study(setups[:2], make, circuits, speeds=speeds, keep_sweep=False)
     ar.analyze(make(setups[1]), circuits, speeds=speeds)
 
     # 1. the naive loop of single analyses
     sub = setups[: args.naive]
-    t_naive, refs = _timed(lambda: [ar.analyze(make(s), circuits, speeds=speeds) for s in sub])
+    t_naive, refs = _timed(
+        lambda: [ar.analyze(make(s), circuits, speeds=speeds).rhpi.index for s in sub]
+    )
     rate_naive = len(sub) / t_naive
 
     # 2. in-process, vectorised (blocks of setups through the batched FRF)
     sub = setups[: args.setups]
-    tracemalloc.start()
     t_vec, res = _timed(lambda: st.run_study(sub, make, circuits, speeds=speeds, keep_sweep=False))
+    rate_vec = len(sub) / t_vec
+    # peak Python-heap memory of an in-process run (tracemalloc slows it down: not timed)
+    n_mem = min(len(sub), 40)
+    tracemalloc.start()
+    st.run_study(sub[:n_mem], make, circuits, speeds=speeds, keep_sweep=False)
     _, peak_vec = tracemalloc.get_traced_memory()
     tracemalloc.stop()
-    rate_vec = len(sub) / t_vec
     # the same numbers as the single analyses
     k = min(len(refs), len(sub))
-    err = max(
-        float(np.nanmax(np.abs(res.index[i] - refs[i].rhpi.index) / refs[i].rhpi.index))
-        for i in range(k)
-    )
+    err = max(float(np.nanmax(np.abs(res.index[i] - refs[i]) / refs[i])) for i in range(k))
 
     # 3. the process pool
     t_pool, res_pool = _timed(
@@ -112,9 +124,8 @@ def main() -> None:
     per = 1e3 / len(part)
 
     print()
-    print(
-        f"{'path':42s} {'setups':>7s} {'time [s]':>9s} {'setups/s':>9s} {'per min':>8s} {'ratio':>6s}"
-    )
+    head = ("path", "setups", "time [s]", "setups/s", "per min", "ratio")
+    print(f"{head[0]:42s} {head[1]:>7s} {head[2]:>9s} {head[3]:>9s} {head[4]:>8s} {head[5]:>6s}")
     for name, m, t, r in (
         ("naive loop of analyze() (1 process)", args.naive, t_naive, rate_naive),
         ("in-process, vectorised", len(sub), t_vec, rate_vec),
@@ -122,10 +133,12 @@ def main() -> None:
     ):
         print(f"{name:42s} {m:7d} {t:9.2f} {r:9.1f} {60 * r:8.0f} {r / rate_naive:6.2f}")
     print(f"pool / in-process: {rate_pool / rate_vec:.2f}; results identical: {same}")
+    print(f"load average after the runs: {os.getloadavg()[0]:.2f} (other processes share the CPUs)")
     print(f"largest RHPI difference vectorised vs analyze(): {err:.1e} (relative)")
     print(
-        f"peak traced memory, in-process run of {len(sub)} setups: {peak_vec / 2**20:.1f} MB; "
-        f"result arrays {(res.rms.nbytes + res.index.nbytes + res.mean.nbytes) / 2**20:.2f} MB"
+        f"peak traced memory, in-process run of {n_mem} setups: {peak_vec / 2**20:.1f} MB "
+        f"(work arrays of one block); result arrays of {len(sub)} setups "
+        f"{(res.rms.nbytes + res.index.nbytes + res.mean.nbytes) / 2**20:.2f} MB"
     )
     print()
     print("one setup, in-process [ms]:")
@@ -138,38 +151,42 @@ def main() -> None:
         f"{(t_eval - t_sweep - t_lin) * per:7.1f}"
     )
 
-    if args.full:
-        setups = latin_hypercube_setups(RANGES, args.full - 1, seed=2)
-        done = [0, time.perf_counter()]
 
-        def progress(d, total):
-            if d - done[0] >= total // 10 or d == total:
-                done[0] = d
-                el = time.perf_counter() - done[1]
-                print(f"  {d:6d}/{total} setups, {el:6.1f} s, {d / el:6.1f} setups/s", flush=True)
+def _full(args, car, circuits, speeds, make) -> None:
+    """A pool run of ``args.full`` setups in this fresh process: throughput and peak memory."""
+    rss0 = _maxrss_mb(resource.RUSAGE_SELF)
+    setups = latin_hypercube_setups(RANGES, args.full - 1, seed=2)
+    done = [0, time.perf_counter()]
 
-        print(f"\nfull run: {args.full} setups on {args.workers} workers")
-        t_full, res_full = _timed(
-            lambda: st.run_study(
-                setups,
-                make,
-                circuits,
-                speeds=speeds,
-                workers=args.workers,
-                keep_sweep=False,
-                progress=progress,
-            )
+    def progress(d, total):
+        if d - done[0] >= total // 10 or d == total:
+            done[0] = d
+            el = time.perf_counter() - done[1]
+            print(f"  {d:6d}/{total} setups, {el:6.1f} s, {d / el:6.1f} setups/s", flush=True)
+
+    print(f"\nfull run: {args.full} setups on {args.workers} workers")
+    t_full, res_full = _timed(
+        lambda: st.run_study(
+            setups,
+            make,
+            circuits,
+            speeds=speeds,
+            workers=args.workers,
+            keep_sweep=False,
+            progress=progress,
         )
-        r = args.full / t_full
-        print(
-            f"{args.full} setups in {t_full:.1f} s: {r:.1f} setups/s, {60 * r:.0f} per minute; "
-            f"failed {int((~res_full.ok).sum())}"
-        )
-        print(
-            f"peak RSS: parent {_maxrss_mb(resource.RUSAGE_SELF):.0f} MB, largest worker "
-            f"{_maxrss_mb(resource.RUSAGE_CHILDREN):.0f} MB; result arrays "
-            f"{(res_full.rms.nbytes + res_full.index.nbytes + res_full.mean.nbytes) / 2**20:.1f} MB"
-        )
+    )
+    r = args.full / t_full
+    print(
+        f"{args.full} setups in {t_full:.1f} s: {r:.1f} setups/s, {60 * r:.0f} per minute; "
+        f"failed {int((~res_full.ok).sum())}"
+    )
+    print(
+        f"peak RSS: parent {_maxrss_mb(resource.RUSAGE_SELF):.0f} MB (after the imports "
+        f"{rss0:.0f} MB), largest worker "
+        f"{_maxrss_mb(resource.RUSAGE_CHILDREN):.0f} MB; result arrays "
+        f"{(res_full.rms.nbytes + res_full.index.nbytes + res_full.mean.nbytes) / 2**20:.1f} MB"
+    )
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ KPH = 1.0 / 3.6  # [m/s] per km/h
 # The hand-built car, SI units, per axle unless said otherwise.
 HAND = dict(
     sprung_mass=500.0,  # [kg]
-    pitch_inertia=600.0,  # [kg*m^2] dynamic index 600 / (500*1.1*1.4) = 1.09
+    pitch_inertia=600.0,  # [kg*m^2] dynamic index 600 / (500*1.1*1.4) = 0.78
     wheelbase=2.5,  # [m]
     a=1.1,  # [m] CG behind the front axle
     unsprung_mass=(40.0, 44.0),  # [kg] per axle
@@ -154,3 +154,14 @@ def hand_car() -> Car:
 def bump_stop_table() -> BumpStop:
     """A progressive bump stop: 0, 200, 800, 1800 N at 0, 2, 4, 6 mm."""
     return BumpStop(travel=(0.0, 0.002, 0.004, 0.006), force=(0.0, 200.0, 800.0, 1800.0))
+
+
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Close every matplotlib figure a test left open (the suite turns RuntimeWarnings, such as
+    matplotlib's "more than 20 figures", into errors)."""
+    yield
+    import sys
+
+    if "matplotlib.pyplot" in sys.modules:
+        sys.modules["matplotlib.pyplot"].close("all")

@@ -9,7 +9,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from scipy.optimize import linear_sum_assignment
 
 import aeroride as ar
-from aeroride.core.car import Polynomial2
+from aeroride.core.car import BumpStop, Polynomial2, SpringElement
 from aeroride.core.model import equations_of_motion, mass_matrix
 from aeroride.core.response import frf
 from aeroride.core.road import N0
@@ -254,3 +254,58 @@ def test_modes_keep_each_conjugate_pair_on_one_dof(tyre_rate):
     reals = np.sort(lam[lam.imag == 0].real)
     wn2 = np.sort((2 * np.pi * md.frequency[0, ~osc]) ** 2)
     assert np.prod(wn2) == pytest.approx(np.prod(reals), rel=1e-9)
+
+
+def _rich_car():
+    """Every feature the linearisation handles: motion ratios, a heave element in bump-stop
+    contact, a full pitch-moment aeromap with cross terms, an induced lever != L, tyre damping."""
+    bump = BumpStop(travel=(0.0, 0.002, 0.004, 0.006), force=(0.0, 300.0, 1200.0, 2700.0))
+    base = make_car(
+        motion_ratio=(0.8, 0.6),
+        tyre_damping=(500.0, 700.0),
+        static_ride_height=(0.06, 0.08),
+        downforce=Polynomial2(c0=3.0, f=-15.0, r=-8.0, ff=-300.0, rr=-400.0, fr=150.0),
+    )
+    heave = SpringElement(rate=4e4, motion_ratio=1.0, bump_stop_gap=0.002, bump_stop=bump, count=1)
+    car = ar.replace_path(base, "front.springs", (*base.front.springs, heave))
+    aero = dataclasses.replace(
+        car.aero,
+        balance=None,
+        pitch_moment=Polynomial2(c0=1.6, f=5.0, r=-9.0, ff=100.0, rr=-200.0, fr=50.0),
+        induced_lever=1.7,
+    )
+    return dataclasses.replace(car, aero=aero)
+
+
+@pytest.mark.parametrize("v_kph", [60, 150, 240])
+def test_linearisation_of_the_rich_car_equals_finite_differences(v_kph):
+    car = _rich_car()
+    sw = ar.sweep(car, np.array([v_kph]) * KPH)
+    _assert_clear_of_pchip_knots(car, sw, 0)
+    if v_kph >= 150:  # the heave bump stop is compressed: the tangent rate is above the springs'
+        assert sw.axle_rate[0, 0] > 1.5 * car.front.wheel_rate
+    lin = ar.linearise(sw)
+    d_gen, d_fc = _fd_jacobians(car, sw.speed[0], _operating_point(sw, 0))
+    _close(lin.K[0], -d_gen[:, 0:4])
+    _close(lin.C[0], -d_gen[:, 4:8])
+    _close(lin.B0[0], d_gen[:, 8:10])
+    _close(lin.B1[0], d_gen[:, 10:12])
+    _close(lin.Cs[0][:, :4], d_fc[:, 0:4])
+    _close(lin.Cs[0][:, 4:], d_fc[:, 4:8])
+    _close(lin.E[0], d_fc[:, 10:12])
+    # and the residual of the full equations at the sweep state
+    q0 = _operating_point(sw, 0)
+    ddq, _, _, _ = equations_of_motion(car, sw.speed[0], q0, np.zeros(4), np.zeros(2), np.zeros(2))
+    assert np.abs(mass_matrix(car) @ ddq).max() < 1e-6
+
+
+def test_pitch_moment_map_loads_the_axles_by_hand():
+    """Cm about the front-axle ground point, nose-up: CzR = Cm, CzF = Cz - Cm (MODEL.md s. 2)."""
+    base = make_car()
+    aero = dataclasses.replace(base.aero, balance=None, pitch_moment=Polynomial2(c0=1.7))
+    car = dataclasses.replace(base, aero=aero)
+    sw = ar.sweep(car)
+    q = 0.5 * 1.225 * sw.speed**2  # S = 1 m^2
+    np.testing.assert_allclose(sw.axle_downforce[:, 1], q * 1.7, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(sw.axle_downforce[:, 0], q * (3.0 - 1.7), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(sw.cm, 1.7, rtol=1e-12)

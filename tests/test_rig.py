@@ -88,16 +88,22 @@ def test_starts_and_stays_in_equilibrium(car):
     v = 200 * KPH
     r = rig.simulate(car, v, rig.ZeroInput(duration=1.0))
     sw = ar.sweep(car, [v])
-    np.testing.assert_allclose(r.ride_height, np.broadcast_to(sw.ride_height, (r.time.size, 2)),
-                               atol=1e-9)  # fmt: skip
-    np.testing.assert_allclose(r.contact, np.broadcast_to(sw.contact_load, (r.time.size, 2)),
-                               atol=1e-4)  # fmt: skip
+    np.testing.assert_allclose(
+        r.ride_height, np.broadcast_to(sw.ride_height, (r.time.size, 2)), atol=1e-9
+    )
+    np.testing.assert_allclose(
+        r.contact, np.broadcast_to(sw.contact_load, (r.time.size, 2)), atol=1e-4
+    )
 
 
 def test_batch_vectorised_equals_loop(car):
     speeds = np.array([120.0, 160.0, 200.0]) * KPH
-    inputs = [rig.road_input(ar.iso8608("C"), s, car.wheelbase, duration=1.0, seed=1,
-                             band=(1.0, 60.0), warmup=0.2) for s in speeds]  # fmt: skip
+    inputs = [
+        rig.road_input(
+            ar.iso8608("C"), s, car.wheelbase, duration=1.0, seed=1, band=(1.0, 60.0), warmup=0.2
+        )
+        for s in speeds
+    ]
     a = rig.simulate_batch(car, speeds, inputs, vectorise=True)
     b = rig.simulate_batch(car, speeds, inputs, vectorise=False)
     for ra, rb in zip(a, b, strict=True):
@@ -120,7 +126,7 @@ def test_road_input_spectrum_and_delay(car):
     assert inp.rms == pytest.approx(math.sqrt(var), rel=1e-6)
     dt = 1e-3
     t = np.arange(20_000) * dt
-    u, du = inp.sample(t)
+    u, _ = inp.sample(t)
     assert np.std(u[:, 0]) == pytest.approx(inp.rms, rel=1e-6)
     lag = inp.delay
     u_shift, _ = inp.sample(t + lag)
@@ -128,13 +134,14 @@ def test_road_input_spectrum_and_delay(car):
     # the rate is the derivative of the height (centred differences on a 0.1 ms grid)
     tf = np.arange(20_000) * 1e-4
     uf, duf = inp.sample(tf)
-    np.testing.assert_allclose(np.gradient(uf[:, 0], 1e-4)[1:-1], duf[1:-1, 0], rtol=0,
-                               atol=1e-3 * np.abs(duf).max())  # fmt: skip
+    np.testing.assert_allclose(
+        np.gradient(uf[:, 0], 1e-4)[1:-1], duf[1:-1, 0], rtol=0, atol=1e-3 * np.abs(duf).max()
+    )
     # a grid that is not a divisor of the period goes through the spline: same values
     t2 = np.linspace(0.0, 3.0, 7001)
-    exact = np.array([
-        np.real(np.sum(inp.coef * np.exp(2j * np.pi * inp.freq * ti))) for ti in t2[:50]
-    ])  # fmt: skip
+    exact = np.array(
+        [np.real(np.sum(inp.coef * np.exp(2j * np.pi * inp.freq * ti))) for ti in t2[:50]]
+    )
     np.testing.assert_allclose(inp.sample(t2)[0][:50, 0], exact, atol=1e-6 * inp.rms)
 
 
@@ -212,8 +219,9 @@ def test_sine_sweep_gain_matches_frf(linear_car):
     h = frf(lin, f)[0].sum(axis=-1)  # in phase: front + rear inputs, (f, 2)
     np.testing.assert_allclose(np.abs(sr.contact[band]), np.abs(h), rtol=0.02)
     q = _inphase_frf(lin, f)
-    np.testing.assert_allclose(np.abs(sr.pitch[band]), np.abs(q[:, 1]), rtol=0.03,
-                               atol=0.01 * np.abs(q[:, 1]).max())  # fmt: skip
+    np.testing.assert_allclose(
+        np.abs(sr.pitch[band]), np.abs(q[:, 1]), rtol=0.03, atol=0.01 * np.abs(q[:, 1]).max()
+    )
 
 
 def test_symmetric_decoupled_car_has_no_heave_pitch_coupling(linear_car):
@@ -232,19 +240,20 @@ def test_kerb_strike_matches_quarter_car_lsim(linear_car):
     car = dc.replace(linear_car, pitch_inertia=linear_car.sprung_mass * linear_car.a * linear_car.b)
     assert car.dynamic_index == pytest.approx(1.0)
     v = 50.0
-    k_in = rig.kerb_input(v, car.wheelbase, height=0.01, ramp_length=1.0, t_strike=0.1,
-                          settle=1.0)  # fmt: skip
+    k_in = rig.kerb_input(v, car.wheelbase, height=0.01, ramp_length=1.0, t_strike=0.1, settle=1.0)
     r = rig.simulate(car, v, k_in)
     mb = car.sprung_mass * car.b / car.wheelbase
     mw = car.front.unsprung_mass
     k, c, kt = car.front.wheel_rate, car.front.damping, car.front.tyre_rate
     # x = (z_b, z_w, dz_b, dz_w); u = road
-    a = np.array([
-        [0, 0, 1, 0],
-        [0, 0, 0, 1],
-        [-k / mb, k / mb, -c / mb, c / mb],
-        [k / mw, -(k + kt) / mw, c / mw, -c / mw],
-    ])  # fmt: skip
+    a = np.array(
+        [
+            [0, 0, 1, 0],
+            [0, 0, 0, 1],
+            [-k / mb, k / mb, -c / mb, c / mb],
+            [k / mw, -(k + kt) / mw, c / mw, -c / mw],
+        ]
+    )
     b = np.array([[0], [0], [0], [kt / mw]])
     cc = np.array([[1, 0, 0, 0], [0, -kt, 0, 0]])
     d = np.array([[0], [kt]])
@@ -277,26 +286,40 @@ def test_energy_is_conserved_without_damping(car):
     """No damping, no input, no aero: kinetic + spring + bump stop + tyre + gravity energy is
     constant (to RK4's truncation error), with the bump stops hit hard."""
     c = _linear(car, damping=False)
-    c = dc.replace(c, front=dc.replace(car.front, springs=tuple(
-        dc.replace(e, damper_rate=0.0) for e in car.front.springs)),
-        rear=dc.replace(car.rear, springs=tuple(
-        dc.replace(e, damper_rate=0.0) for e in car.rear.springs)))  # fmt: skip
+    c = dc.replace(
+        c,
+        front=dc.replace(
+            car.front, springs=tuple(dc.replace(e, damper_rate=0.0) for e in car.front.springs)
+        ),
+        rear=dc.replace(
+            car.rear, springs=tuple(dc.replace(e, damper_rate=0.0) for e in car.rear.springs)
+        ),
+    )
     x0 = np.array([-0.014, 0.003, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    r = rig.simulate(c, 0.0, rig.ZeroInput(duration=5.0), initial=x0, step=2.5e-4,
-                     output_step=1e-3, lift_off=False)  # fmt: skip
+    r = rig.simulate(
+        c,
+        0.0,
+        rig.ZeroInput(duration=5.0),
+        initial=x0,
+        step=2.5e-4,
+        output_step=1e-3,
+        lift_off=False,
+    )
     assert r.wheel_travel[:, 1].max() * 0.47 > c.rear.springs[0].bump_stop_gap + 1e-3
     q, dq = r.state[:, :4], r.state[:, 4:]
     g = c.gravity
-    masses = np.array([c.sprung_mass, c.pitch_inertia, c.front.unsprung_mass,
-                       c.rear.unsprung_mass])  # fmt: skip
+    masses = np.array([c.sprung_mass, c.pitch_inertia, c.front.unsprung_mass, c.rear.unsprung_mass])
     kin = 0.5 * (masses * dq**2).sum(axis=1)
     fs0 = np.array([c.sprung_mass * g * c.b, c.sprung_mass * g * c.a]) / c.wheelbase
     fc0 = np.array(c.static_axle_loads)
     kt = np.array([c.front.tyre_rate, c.rear.tyre_rate])
     s = r.wheel_travel
-    pot = g * (c.sprung_mass * q[:, 0] + c.front.unsprung_mass * q[:, 2]
-               + c.rear.unsprung_mass * q[:, 3])  # fmt: skip
-    pot = pot + (fs0 * s).sum(axis=1) + _axle_energy(c.front, s[:, 0]) + _axle_energy(c.rear, s[:, 1])
+    pot = g * (
+        c.sprung_mass * q[:, 0] + c.front.unsprung_mass * q[:, 2] + c.rear.unsprung_mass * q[:, 3]
+    )
+    pot = (
+        pot + (fs0 * s).sum(axis=1) + _axle_energy(c.front, s[:, 0]) + _axle_energy(c.rear, s[:, 1])
+    )
     pot = pot + (-fc0 * q[:, 2:] + 0.5 * kt * q[:, 2:] ** 2).sum(axis=1)
     e = kin + pot
     swing = kin.max()
@@ -386,6 +409,19 @@ def test_cli_kerb_writes_outputs(tmp_path):
     header = (out / "kerb_time_history.csv").read_text().splitlines()[0]
     assert "contact_front_N" in header
     assert (out / "kerb_time_history.png").stat().st_size > 10_000
+
+
+def test_cli_compare_linear_writes_plot(tmp_path):
+    from aeroride.cli.main import main
+
+    args = ["rig", "--compare-linear", "--speeds", "100,200", "--duration", "5", "--out"]
+    assert main([*args, str(tmp_path)]) == 0
+    rows = (tmp_path / "compare_linear.csv").read_text().splitlines()
+    assert len(rows) == 3 and rows[0].startswith("speed_kph,rms_rig_front_N")
+    small = [float(x) for x in rows[2].split(",")[-2:]]
+    np.testing.assert_allclose(small, 1.0, atol=2e-3)
+    assert (tmp_path / "compare_linear.png").stat().st_size > 10_000
+    assert not (tmp_path / "indexes.json").exists()
 
 
 def test_cli_error_is_one_line(capsys):

@@ -437,3 +437,17 @@ def test_cli_vary_lhs_and_errors(tmp_path, capsys):
     assert "rear.bump_stop_gp" in err and "did you mean 'bump_stop_gap'" in err
     assert main(["study", "--vary", "rear.bump_stop_gap=8 N"]) == 1
     assert "rear.bump_stop_gap: expected a length" in capsys.readouterr().err
+
+
+def test_cli_compare_car_files(tmp_path, capsys):
+    text = ar.example_car_path().read_text()
+    other = tmp_path / "soft.toml"
+    other.write_text(_edited(text, 'spring_rate = "290 N/mm"', 'spring_rate = "250 N/mm"'))
+    out = tmp_path / "cmp"
+    args = ["study", "--compare", str(other), "--circuit", "3", "--out", str(out), "--no-figures"]
+    assert main(args) == 0
+    data = json.loads((out / "study.json").read_text())
+    assert [s["variations"] for s in data["setups"]][1].endswith("soft.toml")
+    # a softer front spring: lower front RHPI (as the seed preset's soft setup)
+    ch = data["setups"][1]["rhpi"]["circuit 3"]["change"]["front"]
+    assert ch < 0

@@ -64,16 +64,22 @@ def time_histories(result, *, window: tuple[float, float] | None = None) -> Figu
     ax_h, ax_f, ax_s = axes[:, 0]
     for i, ax_name in enumerate(AXLES):
         col = COLORS[i]
-        ax_h.plot(t, result.clearance[sel, i] * 1e3, color=col, lw=1.2,
-                  label=f"{ax_name},\nabove its post")  # fmt: skip
+        ax_h.plot(
+            t,
+            result.clearance[sel, i] * 1e3,
+            color=col,
+            lw=1.2,
+            label=f"{ax_name},\nabove its post",
+        )
         ax_h.axhline(result.equilibrium_ride_height[i] * 1e3, color=col, ls="--", lw=0.8)
         ax_f.plot(t, result.contact[sel, i] * 1e-3, color=col, lw=1.2, label=ax_name)
         ax_f.axhline(result.equilibrium_contact[i] * 1e-3, color=col, ls="--", lw=0.8)
         ax_s.plot(t, result.wheel_travel[sel, i] * 1e3, color=col, lw=1.2, label=ax_name)
         gap = getattr(car, ax_name).springs[0].wheel_gap
         if np.isfinite(gap):
-            ax_s.axhline(gap * 1e3, color=col, ls=":", lw=1.0,
-                         label=f"{ax_name} bump\nstop contact")  # fmt: skip
+            ax_s.axhline(
+                gap * 1e3, color=col, ls=":", lw=1.0, label=f"{ax_name} bump\nstop contact"
+            )
     ax_h.plot(t, result.road[sel, 0] * 1e3, color=GREY, lw=0.8, alpha=0.7, label="front post")
     ax_h.axhline(car.ground_clearance * 1e3, color="k", lw=0.8)
     ax_h.set_ylabel("Ride height [mm]")
@@ -107,8 +113,13 @@ def sweep_response(sr, *, linear=None) -> Figure:
     ax = axes[0, 0]
     ax.plot(f, sr.coupling, color="#6a3d9a", label="|phi/u| L/2")
     if linear is not None:
-        ax.plot(linear[0], np.abs(linear[2]) * 0.5 * sr.wheelbase, color=GREY, ls="--",
-                label="linear model")  # fmt: skip
+        ax.plot(
+            linear[0],
+            np.abs(linear[2]) * 0.5 * sr.wheelbase,
+            color=GREY,
+            ls="--",
+            label="linear model",
+        )
     ax.set_ylabel("Heave-pitch coupling [-]")
     ax.set_title("Pitch motion at the axles per unit heave input", loc="left", fontsize=10)
     ax = axes[0, 1]
@@ -120,8 +131,14 @@ def sweep_response(sr, *, linear=None) -> Figure:
     for i, name in enumerate(AXLES):
         ax.plot(f, np.abs(sr.contact[:, i]) * 1e-3, color=COLORS[i], label=name)
         if linear is not None:
-            ax.plot(linear[0], np.abs(linear[1][:, i]) * 1e-3, color=COLORS[i], ls="--", lw=1,
-                    label=f"{name}, linear model")  # fmt: skip
+            ax.plot(
+                linear[0],
+                np.abs(linear[1][:, i]) * 1e-3,
+                color=COLORS[i],
+                ls="--",
+                lw=1,
+                label=f"{name}, linear model",
+            )
     ax.set_ylabel("Contact-load gain [N/mm]")
     ax.set_xlabel("Frequency [Hz]")
     ax = axes[1, 1]
@@ -146,8 +163,9 @@ def linear_comparison(cmp, *, small=None) -> Figure:
     fig, axes = _figure(3, 1, figsize=(8.5, 9.0), sharex=True)
     ax = axes[0, 0]
     for i, name in enumerate(AXLES):
-        ax.plot(v, cmp.rms_rig[:, i], color=COLORS[i], marker="o", ms=3,
-                label=f"{name}, non-linear rig")  # fmt: skip
+        ax.plot(
+            v, cmp.rms_rig[:, i], color=COLORS[i], marker="o", ms=3, label=f"{name}, non-linear rig"
+        )
         ax.plot(v, cmp.rms_linear[:, i], color=COLORS[i], ls="--", label=f"{name}, linearised")
     ax.set_ylabel("Contact-load RMS [N]")
     ax.set_title(
@@ -159,13 +177,32 @@ def linear_comparison(cmp, *, small=None) -> Figure:
     ax.legend(loc="upper left", ncol=2)
     ax = axes[1, 0]
     for i, name in enumerate(AXLES):
-        ax.plot(v, cmp.ratio[:, i], color=COLORS[i], marker="o", ms=3,
-                label=f"{name}, road x {cmp.scale:g}")  # fmt: skip
-        ax.fill_between(v, 1 - 3 * cmp.sampling_error[:, i], 1 + 3 * cmp.sampling_error[:, i],
-                        color=COLORS[i], alpha=0.08, lw=0)  # fmt: skip
+        ax.plot(
+            v,
+            cmp.ratio[:, i],
+            color=COLORS[i],
+            marker="o",
+            ms=3,
+            label=f"{name}, road x {cmp.scale:g}",
+        )
+        ax.fill_between(
+            v,
+            1 - 3 * cmp.sampling_error[:, i],
+            1 + 3 * cmp.sampling_error[:, i],
+            color=COLORS[i],
+            alpha=0.08,
+            lw=0,
+        )
         if small is not None:
-            ax.plot(small.speed_kph, small.ratio[:, i], color=COLORS[i], ls=":", marker="s",
-                    ms=3, label=f"{name}, road x {small.scale:g}")  # fmt: skip
+            ax.plot(
+                small.speed_kph,
+                small.ratio[:, i],
+                color=COLORS[i],
+                ls=":",
+                marker="s",
+                ms=3,
+                label=f"{name}, road x {small.scale:g}",
+            )
     ax.axhline(1.0, color="k", lw=0.8)
     ax.set_ylabel("RMS ratio, rig / linear [-]")
     ax.legend(loc="best", ncol=2, title="shaded: 3 standard errors of the record")

@@ -26,7 +26,9 @@ INPUTS = ("road", "sweep", "kerb", "all")
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser("rig", help=HELP, description=HELP + " (seed section 1.1).")
     c.add_car_argument(p)
-    p.add_argument("--speed", default="200 km/h", help='rig speed with its unit, default "200 km/h"')
+    p.add_argument(
+        "--speed", default="200 km/h", help='rig speed with its unit, default "200 km/h"'
+    )
     p.add_argument(
         "--input",
         choices=INPUTS,
@@ -47,7 +49,9 @@ def add_parser(subparsers) -> None:
         help="measured road profile for the road run: CSV with columns distance_m, elevation_m "
         "(header row), replacing the ISO road",
     )
-    p.add_argument("--sweep-range", default="0.5:30", help='sweep band "LO:HI" [Hz], default 0.5:30')
+    p.add_argument(
+        "--sweep-range", default="0.5:30", help='sweep band "LO:HI" [Hz], default 0.5:30'
+    )
     p.add_argument("--sweep-time", type=float, default=60.0, help="sweep length [s], default 60")
     p.add_argument(
         "--sweep-velocity", default="30 mm/s", help='peak post velocity, default "30 mm/s"'
@@ -276,15 +280,25 @@ def _compare(args, car, con, out: Path, kwargs) -> None:
     cmp = compare_linear(car, speeds, road, scale=args.road_scale, **common)
     small = None
     if args.small_scale > 0:
-        small = compare_linear(car, speeds, road, scale=args.small_scale * args.road_scale,
-                               **common)  # fmt: skip
+        small = compare_linear(
+            car, speeds, road, scale=args.small_scale * args.road_scale, **common
+        )
     t = c.table(
-        con, "speed\nkm/h", "rig F\nN", "lin F\nN", "ratio F", "rig R\nN", "lin R\nN",
-        "ratio R", "3 s.e.\n%", "off F\n%", "off R\n%",
+        con,
+        "speed\nkm/h",
+        "rig F\nN",
+        "lin F\nN",
+        "ratio F",
+        "rig R\nN",
+        "lin R\nN",
+        "ratio R",
+        "3 s.e.\n%",
+        "off F\n%",
+        "off R\n%",
         *(("small F", "small R") if small is not None else ()),
         title=f"Contact-load RMS, rig vs linearised, {road.name} x {args.road_scale:g}",
         labels=False,
-    )  # fmt: skip
+    )
     rows = []
     for i, v in enumerate(cmp.speed_kph):
         cells = [
@@ -318,16 +332,29 @@ def _compare(args, car, con, out: Path, kwargs) -> None:
         "(docs/rig.md); off: time with the tyre off the ground"
     )
     header = [
-        "speed_kph", "rms_rig_front_N", "rms_rig_rear_N", "rms_linear_front_N",
-        "rms_linear_rear_N", "ratio_front", "ratio_rear", "sampling_error_front",
-        "sampling_error_rear", "lift_off_share_front", "lift_off_share_rear",
+        "speed_kph",
+        "rms_rig_front_N",
+        "rms_rig_rear_N",
+        "rms_linear_front_N",
+        "rms_linear_rear_N",
+        "ratio_front",
+        "ratio_rear",
+        "sampling_error_front",
+        "sampling_error_rear",
+        "lift_off_share_front",
+        "lift_off_share_rear",
         "any_lift_off_share",
         *(("small_ratio_front", "small_ratio_rear") if small is not None else ()),
-    ]  # fmt: skip
+    ]
     con.print(f"Wrote {c.write_output('CSV', out / 'compare_linear.csv', write_csv, header, rows)}")
     if cmp.diverged.any():
         c.print_warnings(
-            con, [f"the rig run diverged at {', '.join(f'{v:.0f}' for v in cmp.speed_kph[cmp.diverged])} km/h"]
+            con,
+            [
+                "the rig run diverged at "
+                + ", ".join(f"{v:.0f}" for v in cmp.speed_kph[cmp.diverged])
+                + " km/h"
+            ],
         )
     if not args.no_figures:
         from aeroride.rig_plots import linear_comparison
@@ -336,6 +363,13 @@ def _compare(args, car, con, out: Path, kwargs) -> None:
 
 
 def run(args) -> int:
+    try:
+        return _run(args)
+    except ValueError as e:  # a core function refused a value the options gave it
+        raise c.CliError(str(e)) from None
+
+
+def _run(args) -> int:
     from aeroride.core import rig
     from aeroride.core.rig_indexes import rig_test
     from aeroride.core.road import iso8608
@@ -386,9 +420,20 @@ def run(args) -> int:
             except ValueError as e:
                 raise c.CliError(f"{args.profile}: {e}") from None
             runs = rig.simulate_batch(car, [speed], [prof], **kwargs)
-            rt = rig_test(car, speed, inputs=tuple(k for k in kinds if k != "road"),
-                          sweep=sweep_in, kerb=kerb_in, weights=weights, references=refs,
-                          **kwargs) if len(kinds) > 1 else None  # fmt: skip
+            rt = (
+                rig_test(
+                    car,
+                    speed,
+                    inputs=tuple(k for k in kinds if k != "road"),
+                    sweep=sweep_in,
+                    kerb=kerb_in,
+                    weights=weights,
+                    references=refs,
+                    **kwargs,
+                )
+                if len(kinds) > 1
+                else None
+            )
             from aeroride.core.rig_indexes import rig_indexes
 
             idx = rig_indexes(
@@ -398,12 +443,26 @@ def run(args) -> int:
                 weights=weights,
                 references=refs,
             )
-            results = {"road": runs[0], "sweep": rt.sweep if rt else None,
-                       "kerb": rt.kerb if rt else None}  # fmt: skip
+            results = {
+                "road": runs[0],
+                "sweep": rt.sweep if rt else None,
+                "kerb": rt.kerb if rt else None,
+            }
         else:
-            rt = rig_test(car, speed, inputs=kinds, road=road, road_duration=args.duration,
-                          seed=args.seed, road_scale=args.road_scale, sweep=sweep_in,
-                          kerb=kerb_in, weights=weights, references=refs, **kwargs)  # fmt: skip
+            rt = rig_test(
+                car,
+                speed,
+                inputs=kinds,
+                road=road,
+                road_duration=args.duration,
+                seed=args.seed,
+                road_scale=args.road_scale,
+                sweep=sweep_in,
+                kerb=kerb_in,
+                weights=weights,
+                references=refs,
+                **kwargs,
+            )
             idx = rt.indexes
             results = {"road": rt.road, "sweep": rt.sweep, "kerb": rt.kerb}
         con.print(f"Speed {speed * 3.6:.0f} km/h; runs: {', '.join(kinds)}")
@@ -417,14 +476,14 @@ def run(args) -> int:
             aero=kwargs["aero"],
             aero_on_road=args.aero_on_road,
         )
-        p = c.write_output("JSON", out / "indexes.json", write_json,
-                           _indexes_dict(car, speed, idx, kinds, options))  # fmt: skip
+        p = c.write_output(
+            "JSON", out / "indexes.json", write_json, _indexes_dict(car, speed, idx, kinds, options)
+        )
         con.print(f"Wrote {p}")
         for kind, r in results.items():
             if r is None:
                 continue
-            p = c.write_output("CSV", out / f"{kind}_time_history.csv", write_csv,
-                               *history_rows(r))  # fmt: skip
+            p = c.write_output("CSV", out / f"{kind}_time_history.csv", write_csv, *history_rows(r))
             con.print(f"Wrote {p}")
             if not args.no_figures:
                 from aeroride.rig_plots import time_histories
@@ -450,14 +509,29 @@ def _sweep_outputs(r, car, speed, out, con, no_figures) -> None:
     z = -(w[:, None, None] ** 2) * lin.M[0] + 1j * w[:, None, None] * lin.C[0] + lin.K[0]
     rhs = (lin.B0[0] + 1j * w[:, None, None] * lin.B1[0]) @ np.ones(2)
     pitch_lin = np.linalg.solve(z, rhs[..., None])[:, 1, 0]
-    header = ["frequency_Hz", "heave_gain", "pitch_coupling", "contact_gain_front_N_per_mm",
-              "contact_gain_rear_N_per_mm", "ride_height_gain_front", "ride_height_gain_rear",
-              "linear_contact_gain_front_N_per_mm", "linear_contact_gain_rear_N_per_mm",
-              "linear_pitch_coupling"]  # fmt: skip
-    cols = np.column_stack([
-        sr.freq, np.abs(sr.heave), sr.coupling, np.abs(sr.contact) * 1e-3,
-        np.abs(sr.ride_height), np.abs(h) * 1e-3, np.abs(pitch_lin) * 0.5 * car.wheelbase,
-    ])  # fmt: skip
+    header = [
+        "frequency_Hz",
+        "heave_gain",
+        "pitch_coupling",
+        "contact_gain_front_N_per_mm",
+        "contact_gain_rear_N_per_mm",
+        "ride_height_gain_front",
+        "ride_height_gain_rear",
+        "linear_contact_gain_front_N_per_mm",
+        "linear_contact_gain_rear_N_per_mm",
+        "linear_pitch_coupling",
+    ]
+    cols = np.column_stack(
+        [
+            sr.freq,
+            np.abs(sr.heave),
+            sr.coupling,
+            np.abs(sr.contact) * 1e-3,
+            np.abs(sr.ride_height),
+            np.abs(h) * 1e-3,
+            np.abs(pitch_lin) * 0.5 * car.wheelbase,
+        ]
+    )
     rows = [[f"{x:.6g}" for x in row] for row in cols]
     p = c.write_output("CSV", out / "sweep_response.csv", write_csv, header, rows)
     con.print(f"Wrote {p}")

@@ -48,7 +48,7 @@ def add_parser(subparsers) -> None:
         "study",
         help=HELP,
         description=HELP + " (seed section 5, Figs. 11-14). Variation values are written as in "
-        'the car file ("8 mm"), as a relative change ("+10 %%") or as an additive change '
+        'the car file ("8 mm"), as a relative change ("+10 %") or as an additive change '
         '("+1 mm", "+0.02"); see docs/studies.md.',
     )
     c.add_car_argument(p)
@@ -202,6 +202,16 @@ def _check_setups(setups, make_car, kind: str) -> None:
 # Running
 
 
+def _numeric_levels(setups) -> dict[str, list[float]] | None:
+    """The Latin hypercube's levels per key (NaN for setups without them)."""
+    keys = []
+    for s in setups:
+        keys += [k for k in s.levels if k not in keys]
+    if not keys:
+        return None
+    return {k: [float(s.levels.get(k, np.nan)) for s in setups] for k in keys}
+
+
 def _progress_runner(n_total: int):
     """A rich progress bar on a terminal; nothing otherwise."""
     if not sys.stderr.isatty() or n_total < 2:
@@ -258,6 +268,7 @@ def run(args) -> int:
             scheduler=args.scheduler,
             progress=progress,
             keep_sweep=n <= 2000,
+            levels=_numeric_levels(setups) if kind == "lhs" else None,
         )
     finally:
         if bar is not None:
@@ -280,9 +291,12 @@ def print_study(con, res: StudyResult, car) -> None:
     rank = res.rank()
     pct = res.change_pct[:, :, 2]
     base = res.index[res.baseline, :, 2]
+    design = any(n.startswith(("lhs ", "factorial ")) for n in res.names)
     cols = ["setup"] + [f"{ci.name}\n% (rank)" for ci in res.circuits] + ["mean\nrank"]
+    cols += ["variations"] if design else []
     tbl = c.table(con, *cols)
-    tbl.add_row("baseline RHPI [kN*km/h]", *[c.fmt(b / 1e3, ".1f") for b in base], "")
+    extra = [""] if design else []
+    tbl.add_row("baseline RHPI [kN*km/h]", *[c.fmt(b / 1e3, ".1f") for b in base], "", *extra)
     mean_rank = np.nanmean(np.where(res.ok[:, None], rank, np.nan), axis=1)
     order = list(range(res.size))
     if res.size > TABLE_ROWS:
@@ -290,10 +304,11 @@ def print_study(con, res: StudyResult, car) -> None:
         order = sorted({res.baseline, *best[: TABLE_ROWS - 1]}, key=lambda i: mean_rank[i])
     for s in order:
         if res.errors[s]:
-            tbl.add_row(res.names[s], *["failed"] * len(res.circuits), "")
+            tbl.add_row(res.names[s], *["failed"] * len(res.circuits), "", *extra)
             continue
         cells = [f"{c.fmt(pct[s, j], '+.2f')} ({rank[s, j]})" for j in range(len(res.circuits))]
-        tbl.add_row(res.names[s], *cells, c.fmt(mean_rank[s], ".1f"))
+        more = [res.labels[s] if s != res.baseline else ""] if design else []
+        tbl.add_row(res.names[s], *cells, c.fmt(mean_rank[s], ".1f"), *more)
     c.print_table(con, tbl)
     if res.size > TABLE_ROWS:
         con.print(f"(the {len(order)} setups of best mean rank; all {res.size} are in study.csv)")

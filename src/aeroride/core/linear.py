@@ -21,6 +21,7 @@ E = Ddu is the tyre-damping feedthrough of the road *velocity*; it is zero for u
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -64,6 +65,11 @@ class LinearModel:
     @property
     def speed(self) -> np.ndarray:
         return self.sweep.speed
+
+    @cached_property
+    def eig(self) -> tuple[np.ndarray, np.ndarray]:
+        """Eigenvalues (n, 8) and right eigenvectors (n, 8, 8) of A, computed once."""
+        return np.linalg.eig(self.A)
 
     @property
     def speed_kph(self) -> np.ndarray:

@@ -102,7 +102,7 @@ def _assign(share: np.ndarray, lam: np.ndarray) -> list[tuple[int, int]]:
 
 def modes(lin: LinearModel) -> ModesResult:
     """Natural frequencies, damping ratios and stability at every speed."""
-    lam, vec = np.linalg.eig(lin.A)  # (n, 8), (n, 8, 8)
+    lam, vec = lin.eig  # (n, 8), (n, 8, 8)
     masses = np.diagonal(lin.M, axis1=1, axis2=2)  # (n, 4)
     vel = vec[:, 4:, :]  # velocity part (n, 4, 8)
     energy = masses[:, :, None] * np.abs(vel) ** 2

@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq
 
 from aeroride.core.car import Car
 from aeroride.core.elements import axle_force, element_force
@@ -216,15 +215,29 @@ class SweepResult:
         return pd.DataFrame(cols)
 
 
-def _first_crossing(car: Car, speed: np.ndarray, values: np.ndarray, fn) -> float | None:
-    """First speed where ``values`` (per speed) turns positive, refined with brentq on ``fn``."""
+def _first_crossing(speed: np.ndarray, values: np.ndarray, metric) -> float | None:
+    """First speed where ``values`` (per grid speed) turns positive [m/s], or None.
+
+    The bracketing grid interval is refined twice on 17 speeds with ``metric`` (vectorised over
+    speeds, positive past the crossing), then interpolated linearly: about 1e-4 of the grid
+    step, for two vectorised equilibrium solves.
+    """
     idx = np.flatnonzero(values > 0.0)
     if idx.size == 0:
         return None
     i = idx[0]
     if i == 0:
         return float(speed[0])
-    return float(brentq(fn, speed[i - 1], speed[i], xtol=1e-6))
+    lo, hi = float(speed[i - 1]), float(speed[i])
+    y_lo, y_hi = float(values[i - 1]), float(values[i])
+    for _ in range(2):
+        v = np.linspace(lo, hi, 17)
+        y = metric(v)
+        k = max(int(np.argmax(y > 0.0)), 1)
+        lo, hi, y_lo, y_hi = v[k - 1], v[k], y[k - 1], y[k]
+    if not (np.isfinite(y_lo) and np.isfinite(y_hi)) or y_hi == y_lo:
+        return float(hi)
+    return float(lo + (hi - lo) * (-y_lo) / (y_hi - y_lo))
 
 
 def sweep(car: Car, speeds=None) -> SweepResult:
@@ -266,15 +279,15 @@ def sweep(car: Car, speeds=None) -> SweepResult:
     corner = [ax.springs[0] for ax in _axles(car)]
     spring_travel = np.stack([corner[i].motion_ratio * s[:, i] for i in range(2)], axis=1)
     bump = np.stack([element_force(corner[i], s[:, i])[2] for i in range(2)], axis=1)
-    contact = np.stack(
-        [
-            (spring_travel[:, i] > corner[i].bump_stop_gap)
-            if corner[i].bump_stop is not None
-            else np.zeros(speed.size, bool)
-            for i in range(2)
-        ],
-        axis=1,
-    )
+    # every bump stop of an axle (corner springs and heave element) counts for its contact
+    stops = [[e for e in ax.springs if e.bump_stop is not None] for ax in _axles(car)]
+
+    def engagement(s_i, i):
+        """Largest bump-stop compression (negative: open) on axle i at wheel travels s_i."""
+        x = [e.motion_ratio * s_i - e.bump_stop_gap for e in stops[i]]
+        return np.max(x, axis=0) if x else np.full(np.shape(s_i), -np.inf)
+
+    contact = np.stack([engagement(s[:, i], i) > 0 for i in range(2)], axis=1)
     czf, czr = fa[:, 0], fa[:, 1]
     qs = q * car.aero.reference_area
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -285,47 +298,44 @@ def sweep(car: Car, speeds=None) -> SweepResult:
     czf_c = np.where(qs > 0, czf_c, czf0)
     czr_c = np.where(qs > 0, czr_c, czr0)
 
-    def _scalar(v: float, axis: int, what: str) -> float:
-        si, _, _ = solve_equilibrium(car, [v])
-        if what == "gap":
-            return corner[axis].motion_ratio * si[0, axis] - corner[axis].bump_stop_gap
-        qv = np.array([0.5 * car.aero.air_density * v**2])
-        hv = _state(car, si, qv)[3]
-        return car.ground_clearance - hv[0].min()
+    def gap_metric(i):
+        return lambda v: engagement(solve_equilibrium(car, v)[0][:, i], i)
+
+    def ground_metric(v):
+        sv = solve_equilibrium(car, v)[0]
+        return car.ground_clearance - _state(car, sv, 0.5 * car.aero.air_density * v**2)[3].min(1)
 
     contact_speed = tuple(
-        _first_crossing(
-            car,
-            speed,
-            spring_travel[:, i] - corner[i].bump_stop_gap,
-            lambda v, i=i: _scalar(v, i, "gap"),
-        )
-        if corner[i].bump_stop is not None
-        else None
+        _first_crossing(speed, engagement(s[:, i], i), gap_metric(i)) if stops[i] else None
         for i in range(2)
     )
-    ground_speed = _first_crossing(
-        car, speed, car.ground_clearance - h.min(axis=1) + 0.0, lambda v: _scalar(v, 0, "ground")
-    )
-    if grounded.any() and ground_speed is None:
-        ground_speed = float(speed[np.flatnonzero(grounded)[0]])
+    ground_speed = _first_crossing(speed, car.ground_clearance - h.min(axis=1), ground_metric)
     warnings = []
     if ground_speed is not None:
         warnings.append(
             f"the car touches the ground (ride height at the {car.ground_clearance * 1e3:.1f} mm "
             f"clearance) at {ground_speed / KPH:.1f} km/h; results above it are not physical"
         )
-    for i, ax in enumerate(_axles(car)):
-        for e in ax.springs:
-            if e.bump_stop is not None:
-                x = e.motion_ratio * s[:, i] - e.bump_stop_gap
-                over = x > e.bump_stop.travel[-1]
-                if over.any():
-                    warnings.append(
-                        f"{AXLES[i]} bump stop compressed beyond its table from "
-                        f"{speed[np.flatnonzero(over)[0]] / KPH:.0f} km/h "
-                        f"(extended with its last rate)"
-                    )
+    det = np.linalg.det(_residual_jacobian(car, s, q)[1])
+    diverged = (det <= 0) & ~np.maximum.accumulate(grounded)
+    if diverged.any():
+        warnings.append(
+            "static divergence: the equilibrium is statically unstable (the aero stiffness "
+            "exceeds the suspension and tyre stiffness) at "
+            f"{', '.join(f'{v:.0f}' for v in to_kph(speed[diverged]))} km/h; the car would not "
+            "settle there"
+        )
+    for i in range(2):
+        for e in stops[i]:
+            x = e.motion_ratio * s[:, i] - e.bump_stop_gap
+            over = x > e.bump_stop.travel[-1]
+            if over.any():
+                kind = "heave" if e.count == 1 else "corner"
+                warnings.append(
+                    f"{AXLES[i]} {kind} bump stop compressed beyond its table from "
+                    f"{to_kph(speed[np.flatnonzero(over)[0]]):.0f} km/h "
+                    f"(extended with its last rate)"
+                )
     fc0 = np.array(car.static_axle_loads)
     heave = -(car.b * (s[:, 0] + fs[:, 0] / kt[0]) + car.a * (s[:, 1] + fs[:, 1] / kt[1]))
     heave = heave / car.wheelbase

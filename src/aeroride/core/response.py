@@ -16,7 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import simpson
 
 from aeroride.core.linear import LinearModel
 from aeroride.core.modes import ModesResult, modes
@@ -51,24 +50,38 @@ def frf_direct(lin: LinearModel, freq) -> np.ndarray:
     return (cq + jw * cdq) @ qh + kt + jw * lin.E[:, None]
 
 
+def _pole_residue(lam, vec, lin_b, lin_cs, ds, e, omega):
+    """``Cs V diag(1/(jw - lam)) V^-1 B + Ds + jw E`` for a stack of speeds (m, f, 2, 2)."""
+    cv = lin_cs @ vec  # (m, 2, 8)
+    vb = np.linalg.solve(vec, lin_b.astype(complex))  # (m, 8, 2)
+    # residues R_k[i, j] = cv[i, k] * vb[k, j], laid out (m, 8, 4) for one batched matmul
+    res = (cv.transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]).reshape(-1, 8, 4)
+    # 1/(jw - lam) in real arithmetic: (a - jb)/(a^2 + b^2) with a = -Re(lam), b = w - Im(lam)
+    a = -lam.real[:, None, :]
+    b = omega[None, :, None] - lam.imag[:, None, :]
+    inv = 1.0 / (a * a + b * b)
+    pole = np.empty(b.shape, dtype=complex)
+    pole.real, pole.imag = a * inv, -b * inv
+    out = (pole @ res).reshape(-1, omega.size, 2, 2)
+    out += ds[:, None]
+    if np.any(e):
+        out += 1j * omega[None, :, None, None] * e[:, None]
+    return out
+
+
 def frf(lin: LinearModel, freq) -> np.ndarray:
     """Contact-load FRF per road input (n_speed, n_freq, 2, 2) [N/m], pole-residue form."""
     omega = 2 * np.pi * np.asarray(freq, dtype=float)
-    lam, vec = np.linalg.eig(lin.A)
-    cond = np.linalg.cond(vec)
-    ok = cond < _COND_LIMIT
+    lam, vec = lin.eig
+    ok = np.linalg.cond(vec) < _COND_LIMIT
+    if ok.all():
+        return _pole_residue(lam, vec, lin.B, lin.Cs, lin.Ds, lin.E, omega)
     out = np.empty((lam.shape[0], omega.size, 2, 2), dtype=complex)
     if ok.any():
-        cv = lin.Cs[ok] @ vec[ok]  # (m, 2, 8)
-        vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8, 2)
-        # residues R_k[i, j] = cv[i, k] * vb[k, j], laid out (m, 8, 4) for one batched matmul
-        res = (cv.transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]).reshape(-1, 8, 4)
-        pole = 1.0 / (1j * omega[None, :, None] - lam[ok][:, None, :])  # (m, f, 8)
-        out[ok] = (pole @ res).reshape(-1, omega.size, 2, 2)
-        out[ok] += lin.Ds[ok][:, None] + 1j * omega[None, :, None, None] * lin.E[ok][:, None]
-    if (~ok).any():
-        sub = _subset(lin, ~ok)
-        out[~ok] = frf_direct(sub, freq)
+        out[ok] = _pole_residue(
+            lam[ok], vec[ok], lin.B[ok], lin.Cs[ok], lin.Ds[ok], lin.E[ok], omega
+        )
+    out[~ok] = frf_direct(_subset(lin, ~ok), freq)
     return out
 
 
@@ -145,13 +158,28 @@ class ResponseResult:
         return pd.DataFrame(cols)
 
 
-def _band_variance(lin, road, freq):
-    h_axle = frf(lin, freq)
+def _simpson_weights(freq: np.ndarray) -> np.ndarray:
+    """Composite Simpson weights of a uniform grid with an odd number of points."""
+    w = np.full(freq.size, 2.0)
+    w[1::2] = 4.0
+    w[0] = w[-1] = 1.0
+    return w * (freq[1] - freq[0]) / 3.0
+
+
+def _psd(lin, road, freq, h_axle):
+    """FRF with the delay (n, f, 2) and contact-load PSD (n, f, 2) at the grid ``freq``."""
     h = delayed_sum(h_axle, freq, lin.tau)
     g = road.temporal_psd(freq, lin.speed)
-    psd = np.abs(h) ** 2 * g[:, :, None]
-    var = simpson(psd, x=freq, axis=1)
-    return h_axle, h, g, psd, var
+    return h, g, (h.real**2 + h.imag**2) * g[:, :, None]
+
+
+def _interleave(coarse, mid):
+    """Arrays on a grid (axis 1) and on its midpoints, merged in grid order."""
+    out = np.empty(
+        (coarse.shape[0], coarse.shape[1] + mid.shape[1], *coarse.shape[2:]), coarse.dtype
+    )
+    out[:, 0::2], out[:, 1::2] = coarse, mid
+    return out
 
 
 def response(
@@ -179,28 +207,32 @@ def response(
     md = modes(lin)
     sweep = lin.sweep
     valid = ~md.unstable & ~np.maximum.accumulate(sweep.grounded)
-    npts = start_points
-    freq = np.linspace(f_lo, f_hi, npts)
-    prev = _band_variance(lin, road, freq)
+    freq = np.linspace(f_lo, f_hi, start_points)
+    h_axle = frf(lin, freq)
+    h, g, psd = _psd(lin, road, freq, h_axle)
+    var = psd.transpose(0, 2, 1) @ _simpson_weights(freq)
     while True:
-        npts = 2 * npts - 1
-        freq = np.linspace(f_lo, f_hi, npts)
-        cur = _band_variance(lin, road, freq)
-        rms0, rms1 = np.sqrt(prev[4]), np.sqrt(cur[4])
+        # double the grid: the FRF and PSD are computed at the new midpoints only
+        mid = 0.5 * (freq[:-1] + freq[1:])
+        h_axle_mid = frf(lin, mid)
+        h_mid, g_mid, psd_mid = _psd(lin, road, mid, h_axle_mid)
+        freq = np.linspace(f_lo, f_hi, 2 * freq.size - 1)
+        h_axle, h = _interleave(h_axle, h_axle_mid), _interleave(h, h_mid)
+        g, psd = _interleave(g, g_mid), _interleave(psd, psd_mid)
+        prev, var = var, psd.transpose(0, 2, 1) @ _simpson_weights(freq)
+        rms0, rms1 = np.sqrt(prev), np.sqrt(var)
         with np.errstate(invalid="ignore", divide="ignore"):
             rel = np.where(rms1 > 0, np.abs(rms1 - rms0) / np.where(rms1 > 0, rms1, 1), 0.0)
         rel = np.where(valid[:, None], rel, 0.0)
         change = float(rel.max())
         if change < rtol:
             break
-        if npts >= max_points:
+        if freq.size >= max_points:
             k = int(np.unravel_index(np.argmax(rel), rel.shape)[0])
             raise ConvergenceError(
-                f"contact-load RMS not converged on {npts} frequency points: it still changes "
-                f"by {change:.2%} at {lin.speed[k] / KPH:.1f} km/h"
+                f"contact-load RMS not converged on {freq.size} frequency points: it still "
+                f"changes by {change:.2%} at {lin.speed[k] / KPH:.1f} km/h"
             )
-        prev = cur
-    h_axle, h, g, psd, var = cur
     warnings = []
     if md.unstable.any():
         warnings.append(

@@ -47,17 +47,21 @@ from aeroride.core.road import Road
 __all__ = [
     "DEFAULT_BAND",
     "DEFAULT_STEP",
+    "VECTOR_MIN_RUNS",
     "HarmonicInput",
     "KerbInput",
+    "LinearComparison",
     "RigInput",
     "RigResult",
     "SweepInput",
     "ZeroInput",
+    "compare_linear",
     "default_aeromap_range",
     "equilibrium_state",
     "kerb_input",
     "profile_input",
     "road_input",
+    "sampling_error",
     "simulate",
     "simulate_batch",
     "sweep_input",
@@ -233,8 +237,9 @@ def road_input(
     warmup : float
         Simulated before t = 0 [s], the road faded in over its first half.
     amplitudes : 'deterministic' or 'rayleigh'
-        Deterministic: |c_k| = sqrt(2 G_k df), G_k the bin mean of the PSD, random phases only (the realisation has exactly
-        the PSD's discrete spectrum). Rayleigh: random amplitudes too (a Gaussian sample).
+        Deterministic: |c_k| = sqrt(2 G_k df), G_k the bin mean of the PSD, random phases
+        only (the realisation has exactly the PSD's discrete spectrum). Rayleigh: random
+        amplitudes too (a Gaussian sample).
 
     Notes
     -----
@@ -303,7 +308,7 @@ def profile_input(
     if speed <= 0:
         raise ValueError("a road input needs a forward speed > 0")
     dx = float(np.median(np.diff(x)))
-    n = int(round((x[-1] - x[0]) / dx)) + 1  # samples; the profile closes after n*dx
+    n = round((x[-1] - x[0]) / dx) + 1  # samples; the profile closes after n*dx
     xu = x[0] + dx * np.arange(n)
     zu = np.interp(xu, x, z)
     zu = zu - (np.polyval(np.polyfit(xu, zu, 1), xu) if detrend else zu.mean())
@@ -441,7 +446,7 @@ def kerb_input(
     t_strike: float = 0.2,
     settle: float = 2.5,
 ) -> KerbInput:
-    """Kerb strike at a speed: front at ``t_strike``, rear L/V later, ``settle`` s recorded after."""
+    """Kerb strike at a speed: front at ``t_strike``, rear L/V later, then ``settle`` s."""
     if speed <= 0:
         raise ValueError("a kerb strike needs a forward speed > 0")
     delay = wheelbase / speed
@@ -521,8 +526,9 @@ def _bump_array(elements):
     def bump(s):
         total = 0.0
         for nmr, mr, gap, xs, c, x_end, f_end, k_end in tables:
+            last = c.shape[1] - 1
             x = mr * s - gap
-            i = np.clip(np.searchsorted(xs, x, side="right") - 1, 0, c.shape[1] - 1)
+            i = np.minimum(np.maximum(np.searchsorted(xs, x, side="right") - 1, 0), last)
             d = x - xs[i]
             inside = ((c[0, i] * d + c[1, i]) * d + c[2, i]) * d + c[3, i]
             f = np.where(x <= 0.0, 0.0, np.where(x > x_end, f_end + k_end * (x - x_end), inside))
@@ -577,10 +583,11 @@ def _make_rhs(car: Car, setup: _Setup, *, lift_off: bool, aero_on_road: bool, ve
     bump_f = make(_element_bumps(fr_))
     bump_r = make(_element_bumps(rr_))
     no_bump_f, no_bump_r = bump_f is None, bump_r is None
+    minimum, maximum = np.minimum, np.maximum
     if vector:
 
         def pos(x):
-            return np.maximum(x, 0.0)
+            return maximum(x, 0.0)
     else:
 
         def pos(x):
@@ -604,8 +611,8 @@ def _make_rhs(car: Car, setup: _Setup, *, lift_off: bool, aero_on_road: bool, ve
         dhf = hf0 + zs + a * pe - road_k * uf
         dhr = hr0 + zs - b * pe - road_k * ur
         if vector:
-            dhf = np.clip(dhf, lof, hif)
-            dhr = np.clip(dhr, lor, hir)
+            dhf = minimum(maximum(dhf, lof), hif)
+            dhr = minimum(maximum(dhr, lor), hir)
         else:
             dhf = lof if dhf < lof else (hif if dhf > hif else dhf)
             dhr = lor if dhr < lor else (hir if dhr > hir else dhr)
@@ -644,20 +651,50 @@ def _rk4(rhs, x0, uf, ur, duf, dur, h: float, n_steps: int, every: int, store):
         a1s, a1p, a1f, a1r = rhs(zs, ph, zf, zr, vs, vp, vf, vr, u0f, u0r, d0f, d0r)
         vs2, vp2, vf2, vr2 = vs + hh * a1s, vp + hh * a1p, vf + hh * a1f, vr + hh * a1r
         a2s, a2p, a2f, a2r = rhs(
-            zs + hh * vs, ph + hh * vp, zf + hh * vf, zr + hh * vr, vs2, vp2, vf2, vr2,
-            u1f, u1r, d1f, d1r,
-        )  # fmt: skip
+            zs + hh * vs,
+            ph + hh * vp,
+            zf + hh * vf,
+            zr + hh * vr,
+            vs2,
+            vp2,
+            vf2,
+            vr2,
+            u1f,
+            u1r,
+            d1f,
+            d1r,
+        )
         vs3, vp3, vf3, vr3 = vs + hh * a2s, vp + hh * a2p, vf + hh * a2f, vr + hh * a2r
         a3s, a3p, a3f, a3r = rhs(
-            zs + hh * vs2, ph + hh * vp2, zf + hh * vf2, zr + hh * vr2, vs3, vp3, vf3, vr3,
-            u1f, u1r, d1f, d1r,
-        )  # fmt: skip
+            zs + hh * vs2,
+            ph + hh * vp2,
+            zf + hh * vf2,
+            zr + hh * vr2,
+            vs3,
+            vp3,
+            vf3,
+            vr3,
+            u1f,
+            u1r,
+            d1f,
+            d1r,
+        )
         vs4, vp4, vf4, vr4 = vs + h * a3s, vp + h * a3p, vf + h * a3f, vr + h * a3r
         j2 = j + 2
         a4s, a4p, a4f, a4r = rhs(
-            zs + h * vs3, ph + h * vp3, zf + h * vf3, zr + h * vr3, vs4, vp4, vf4, vr4,
-            uf[j2], ur[j2], duf[j2], dur[j2],
-        )  # fmt: skip
+            zs + h * vs3,
+            ph + h * vp3,
+            zf + h * vf3,
+            zr + h * vr3,
+            vs4,
+            vp4,
+            vf4,
+            vr4,
+            uf[j2],
+            ur[j2],
+            duf[j2],
+            dur[j2],
+        )
         zs = zs + h6 * (vs + 2.0 * (vs2 + vs3) + vs4)
         ph = ph + h6 * (vp + 2.0 * (vp2 + vp3) + vp4)
         zf = zf + h6 * (vf + 2.0 * (vf2 + vf3) + vf4)
@@ -761,8 +798,14 @@ def _setup(car: Car, speeds: np.ndarray, aero_mode: str, x0s: np.ndarray):
         fa = (np.zeros_like(speeds), np.zeros_like(speeds))
         qs = q
     elif aero_mode == "steady":
-        d = equations_of_motion(car, speeds, x0s[:, :4], x0s[:, 4:], np.zeros((speeds.size, 2)),
-                                np.zeros((speeds.size, 2)))[3]  # fmt: skip
+        d = equations_of_motion(
+            car,
+            speeds,
+            x0s[:, :4],
+            x0s[:, 4:],
+            np.zeros((speeds.size, 2)),
+            np.zeros((speeds.size, 2)),
+        )[3]
         fa = (d[:, 0], d[:, 1])
         qs = np.zeros_like(speeds)
     else:
@@ -770,7 +813,7 @@ def _setup(car: Car, speeds: np.ndarray, aero_mode: str, x0s: np.ndarray):
     return qs, inv_v, fa
 
 
-VECTOR_MIN_RUNS = 16  # below this many runs a loop of float runs is faster than numpy arrays
+VECTOR_MIN_RUNS = 48  # below this many runs a loop of float runs is faster than numpy arrays
 
 
 def default_aeromap_range(car: Car) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -823,8 +866,12 @@ def _integrate(car, speeds, x0s, road_u, road_du, n_steps, step, every, opts, ve
             fa_const=(float(fa[0][0]), float(fa[1][0])),
             window=window,
         )
-        cols = [road_u[:, 0, 0].tolist(), road_u[:, 1, 0].tolist(),
-                road_du[:, 0, 0].tolist(), road_du[:, 1, 0].tolist()]  # fmt: skip
+        cols = [
+            road_u[:, 0, 0].tolist(),
+            road_u[:, 1, 0].tolist(),
+            road_du[:, 0, 0].tolist(),
+            road_du[:, 1, 0].tolist(),
+        ]
         x0 = tuple(float(v) for v in x0s[0])
     rhs = _make_rhs(
         car, st, lift_off=opts["lift_off"], aero_on_road=opts["aero_on_road"], vector=vector
@@ -890,7 +937,7 @@ def simulate_batch(
         Initial state; default the quasi-static equilibrium at each speed.
     vectorise : bool, optional
         Integrate all runs at once on numpy arrays (one common time grid) or one after the other
-        on Python floats; default: arrays from ``VECTOR_MIN_RUNS`` runs.
+        on Python floats; default: arrays from ``VECTOR_MIN_RUNS`` (48) runs on.
 
     Returns
     -------
@@ -944,9 +991,17 @@ def simulate_batch(
             n_warm, n_steps, t_half = _grid(inp, step, every)
             u, du = inp.sample(t_half)
             states = _integrate(
-                car, speeds[r : r + 1], x0s[r : r + 1], u[:, :, None], du[:, :, None],
-                n_steps, step, every, opts, False,
-            )  # fmt: skip
+                car,
+                speeds[r : r + 1],
+                x0s[r : r + 1],
+                u[:, :, None],
+                du[:, :, None],
+                n_steps,
+                step,
+                every,
+                opts,
+                False,
+            )
             runs.append((n_warm, states[0], u, du))
     results = []
     for r, (n_warm, x, u, du) in enumerate(runs):
@@ -966,7 +1021,7 @@ def simulate_batch(
                 du[half],
                 x0s[r],
                 opts,
-            )  # fmt: skip
+            )
         )
     return tuple(results)
 
@@ -1176,7 +1231,7 @@ def compare_linear(
             seed=seed,
             scale=scale,
             amplitudes=amplitudes,
-        )  # fmt: skip
+        )
         for v in speeds
     ]
     runs = simulate_batch(car, speeds, inputs, step=step, aero_on_road=aero_on_road, **kwargs)

@@ -5,18 +5,18 @@ Every index is "lower is better", as in the seed. Each comes as a value in SI un
 (``RigIndexes.scores``); the overall index is the weighted mean of the scores. docs/rig.md says
 exactly how each one is computed; in short:
 
-=========================  ==============================================================  =====
-score                      value                                                           run
-=========================  ==============================================================  =====
-heave_pitch_coupling       RMS over log-spaced frequencies of abs(phi/u) * L/2             sweep
-ride_height_variation_X    std of the ride height above the road under axle X [m]          road
-wheel_load_variation_X     std of the contact load of axle X [N]                           road
-deflection_ratio_X         std(tyre deflection) / std(suspension travel) of axle X [-]     road
-tyre_energy                c_t * integral of (tyre deflection rate)^2 dt / T, both [W]     road
-kerb_peak_load_X           max contact load of axle X minus its quasi-static load [N]      kerb
-settling_time              from the rear strike until both loads stay in +-5 % [s]         kerb
-min_ride_height            quasi-static minus minimum ride height above the road [m]       road, kerb
-=========================  ==============================================================  =====
+==========================  ==========================================================  ======
+score                       value                                                       run
+==========================  ==========================================================  ======
+heave_pitch_coupling        RMS over log-spaced frequencies of abs(phi/u) * L/2         sweep
+ride_height_variation_X     std of the ride height above the post of axle X [m]         road
+wheel_load_variation_X      std of the contact load of axle X [N]                       road
+deflection_ratio_X          std(tyre deflection) / std(suspension travel), axle X [-]   road
+tyre_energy                 c_t * integral of (tyre deflection rate)^2 dt / T [W]       road
+kerb_peak_load_X            max contact load of axle X minus quasi-static [N]           kerb
+settling_time               from the rear strike until both loads stay in +-5 % [s]     kerb
+min_ride_height             quasi-static minus minimum ride height above the posts [m]  both
+==========================  ==========================================================  ======
 
 References
 ----------
@@ -466,9 +466,13 @@ def rig_test(
     made = {}
     if "road" in inputs:
         made["road"] = road_input(
-            iso8608("C") if road is None else road, speed, car.wheelbase,
-            duration=road_duration, seed=seed, scale=road_scale,
-        )  # fmt: skip
+            iso8608("C") if road is None else road,
+            speed,
+            car.wheelbase,
+            duration=road_duration,
+            seed=seed,
+            scale=road_scale,
+        )
     if "sweep" in inputs:
         made["sweep"] = SweepInput() if sweep is None else sweep
     if "kerb" in inputs:
@@ -484,7 +488,7 @@ def rig_test(
                 step=step,
                 vectorise=False,
                 **kwargs,
-            ),  # fmt: skip
+            ),
             strict=True,
         )
     )

@@ -152,6 +152,7 @@ class StudyResult:
     axle_rate: np.ndarray | None = None  # [N/m] (s, n, 2) tangent suspension wheel rate
     ride_height: np.ndarray | None = None  # [m] (s, n, 2) at the axles
     bump_stop_contact_speed: np.ndarray | None = None  # [m/s] (s, 2), NaN: no contact
+    levels: Mapping[str, np.ndarray] | None = None  # design level per key (s,), NaN: baseline
     baseline: int = 0  # row of the reference setup
 
     COLUMNS = RhpiResult.COLUMNS
@@ -205,6 +206,39 @@ class StudyResult:
         """The best setup's name per circuit."""
         r = self.rank(column)
         return {c.name: self.names[int(np.argmin(r[:, i]))] for i, c in enumerate(self.circuits)}
+
+    def sensitivity(self, column: str = "average") -> tuple[np.ndarray, np.ndarray]:
+        """Linear-regression sensitivities of the RHPI change to the design levels.
+
+        Least squares per circuit of the RHPI change [%] on the levels scaled to [-1, 1] over
+        their sampled range, with an intercept (the evaluated setups only).
+
+        Returns
+        -------
+        effect : (k, c) array
+            RHPI change [%] from the middle to the top of each key's range (half the low-to-high
+            effect), keys in ``levels`` order.
+        r2 : (c,) array
+            Coefficient of determination of each circuit's fit.
+        """
+        if not self.levels:
+            raise ValueError("the study has no numeric design levels (a Latin hypercube has)")
+        j = self.COLUMNS.index(column)
+        x = np.stack([np.asarray(v, dtype=float) for v in self.levels.values()], axis=1)
+        use = self.ok & np.all(np.isfinite(x), axis=1)
+        x = x[use]
+        lo, hi = x.min(axis=0), x.max(axis=0)
+        span = np.where(hi > lo, hi - lo, 1.0)
+        z = 2.0 * (x - lo) / span - 1.0
+        a = np.column_stack([np.ones(len(z)), z])
+        y = self.change_pct[use][:, :, j]
+        coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+        fit = a @ coef
+        ss_res = ((y - fit) ** 2).sum(axis=0)
+        ss_tot = ((y - y.mean(axis=0)) ** 2).sum(axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            r2 = np.where(ss_tot > 0, 1.0 - ss_res / ss_tot, np.nan)
+        return coef[1:], r2
 
     def to_dataframe(self):
         """One row per setup and circuit (pandas, imported lazily)."""
@@ -651,6 +685,7 @@ def run_study(
     progress: Callable[[int, int], None] | None = None,
     keep_sweep: bool = True,
     block: int = 8,
+    levels: Mapping[str, Sequence[float]] | None = None,
 ) -> StudyResult:
     """Evaluate a study: in this process, on worker processes, or on a Dask cluster.
 
@@ -673,6 +708,9 @@ def run_study(
         the cluster. Needs ``dask.distributed``.
     progress : callable, optional
         ``progress(done, total)`` after each chunk.
+    levels : mapping key -> sequence of float, optional
+        The numeric design levels of each setup (a Latin hypercube's), kept in the result for
+        regression-based sensitivities (NaN for the baseline).
 
     Returns
     -------
@@ -711,7 +749,13 @@ def run_study(
     else:
         for start, chunk in chunks:
             finished(start, _chunk_task(chunk, *args))
-    return _result(out, circuits, speed, names, labels, groups, n_s)
+    res = _result(out, circuits, speed, names, labels, groups, n_s)
+    if levels:
+        arrays = {k: np.asarray(v, dtype=float) for k, v in levels.items()}
+        if any(a.shape != (n_s,) for a in arrays.values()):
+            raise StudyError("levels: one value per setup expected for every key")
+        res = dataclasses.replace(res, levels=arrays)
+    return res
 
 
 def _run_pool(workers: int, chunks, args, finished) -> None:
