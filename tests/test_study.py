@@ -451,3 +451,33 @@ def test_cli_compare_car_files(tmp_path, capsys):
     # a softer front spring: lower front RHPI (as the seed preset's soft setup)
     ch = data["setups"][1]["rhpi"]["circuit 3"]["change"]["front"]
     assert ch < 0
+
+
+def test_sensitivity_recovers_a_linear_response():
+    """A made-up study whose RHPI change is exactly linear in two levels: the regression
+    returns the half-range effects (3 % and -1.5 %) with R^2 = 1."""
+    rng = np.random.default_rng(0)
+    n = 12
+    x1, x2 = rng.uniform(4.0, 8.0, n), rng.uniform(0.8, 1.2, n)
+    x1[[0, 1]], x2[[0, 1]] = (4.0, 8.0), (0.8, 1.2)  # the sampled range is the full range
+    z1, z2 = (x1 - 6.0) / 2.0, (x2 - 1.0) / 0.2
+    base = 500e3
+    pct = 0.4 + 3.0 * z1 - 1.5 * z2
+    index = np.concatenate([[base], base * (1 + pct / 100)])[:, None, None] * np.ones((1, 1, 3))
+    res = st.StudyResult(
+        names=tuple(f"s{i}" for i in range(n + 1)),
+        labels=("",) * (n + 1),
+        groups=("",) * (n + 1),
+        circuits=(ar.Circuit("c", 10.0, 50.0),),
+        speed=np.array([0.0, 10.0]),
+        rms=np.zeros((n + 1, 2, 2)),
+        index=index,
+        mean=index / 40.0,
+        frequency_points=np.full(n + 1, 2049),
+        errors=("",) * (n + 1),
+        warnings=((),) * (n + 1),
+        levels={"a": np.r_[np.nan, x1], "b": np.r_[np.nan, x2]},
+    )
+    effect, r2 = res.sensitivity()
+    np.testing.assert_allclose(effect[:, 0], [3.0, -1.5], rtol=1e-9)
+    assert r2[0] == pytest.approx(1.0)

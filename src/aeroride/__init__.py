@@ -47,6 +47,13 @@ _LAZY = {
     "seed_circuits": "aeroride.io.circuits",
     "speeds_covering": "aeroride.core.analysis",
     "sweep": "aeroride.core.quasistatic",
+    "simulate": "aeroride.core.rig",
+    "simulate_batch": "aeroride.core.rig",
+    "road_input": "aeroride.core.rig",
+    "sweep_input": "aeroride.core.rig",
+    "kerb_input": "aeroride.core.rig",
+    "compare_linear": "aeroride.core.rig",
+    "rig_test": "aeroride.core.rig_indexes",
 }
 
 __all__ = sorted(_LAZY)

@@ -235,8 +235,10 @@ def rhpi_bars(res) -> Figure:
         ax.grid(axis="x", visible=False)
     axes[-1, 0].set_xticks(x, [c.name for c in res.circuits])
     axes[0, 0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, frameon=False)
+    subset = "" if len(rows) == int(res.ok.sum()) else f"; the {len(rows)} of extreme mean change"
     fig.suptitle(
-        "RHPI per circuit and setup (seed Fig. 14); lower is better; axes do not start at 0"
+        f"RHPI per circuit and setup (seed Fig. 14){subset}; lower is better; "
+        "axes do not start at 0"
     )
     return fig
 
@@ -250,6 +252,8 @@ def tornado(res) -> Figure:
     grp = groups(res)
     if grp and max(len(m) for m in grp.values()) <= 2:
         items = list(grp.items())
+    elif res.levels:
+        return _regression_tornado(res)
     else:
         rows = [i for i in _shown_setups(res) if i != res.baseline]
         items = [(res.names[i], [i]) for i in rows]
@@ -289,6 +293,50 @@ def tornado(res) -> Figure:
     fig.suptitle(
         "Average RHPI change from the baseline per variation and circuit "
         "(negative: better road holding)",
+        fontsize=10,
+    )
+    return fig
+
+
+def _regression_tornado(res) -> Figure:
+    """Tornado of a sampled design: the regression effect of each key over its range."""
+    effect, r2 = res.sensitivity()
+    keys = list(res.levels)
+    nc = len(res.circuits)
+    ncol = min(3, nc)
+    nrow = (nc + ncol - 1) // ncol
+    fig, axes = _figure(
+        nrow, ncol, figsize=(4.4 * ncol, 0.5 * len(keys) * nrow + 1.4 * nrow + 0.5), sharex=True
+    )
+    lim = float(np.nanmax(np.abs(effect))) if np.isfinite(effect).any() else 1.0
+    for j, circ in enumerate(res.circuits):
+        ax = axes[j // ncol, j % ncol]
+        order = np.argsort(np.abs(effect[:, j]))
+        for y, k in enumerate(order):
+            e = effect[k, j]
+            color = GROUP_COLORS[k % len(GROUP_COLORS)]
+            ax.barh(y, e, height=0.7, color=color)  # middle -> top of the range
+            ax.barh(y, -e, height=0.7, color=color, alpha=0.45)  # middle -> bottom
+            ax.text(
+                e,
+                y,
+                f" {e:+.1f} %" if e >= 0 else f"{e:+.1f} % ",
+                va="center",
+                ha="left" if e >= 0 else "right",
+                fontsize=7,
+            )
+        ax.set_yticks(range(len(keys)), [keys[k] for k in order], fontsize=8)
+        ax.axvline(0, color=BASELINE, lw=0.8)
+        ax.set_title(f"{circ.name} (linear fit R² = {r2[j]:.2f})")
+        ax.grid(axis="y", visible=False)
+        ax.set_xlim(-1.6 * lim, 1.6 * lim)
+        if j // ncol == nrow - 1:
+            ax.set_xlabel("Average RHPI change [%]")
+    for j in range(nc, nrow * ncol):
+        axes[j // ncol, j % ncol].set_visible(False)
+    fig.suptitle(
+        f"Sensitivity of the average RHPI over the sampled ranges ({int(res.ok.sum())} setups)\n"
+        "linear regression; solid: the top of a key's range, pale: the bottom",
         fontsize=10,
     )
     return fig

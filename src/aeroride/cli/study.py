@@ -359,6 +359,8 @@ def study_dict(res: StudyResult, car=None, road=None) -> dict:
             "rhpi": {},
             "warnings": list(res.warnings[s]),
         }
+        if res.levels:
+            entry["levels"] = {k: v[s] for k, v in res.levels.items()}
         if res.cz is not None:
             entry["cz"] = res.cz[s]
             entry["aero_balance_front"] = res.balance[s]
