@@ -31,6 +31,15 @@ ISO_8608_LEVELS = {
 }
 
 
+def _temporal_psd(spatial_psd, freq, speed):
+    """``G(f) = Gd(f/V) / V`` [m^2/Hz], shape (n_speed, n_freq); zero at rest."""
+    freq = np.asarray(freq, dtype=float)
+    speed = np.atleast_1d(np.asarray(speed, dtype=float))[:, None]
+    moving = speed > 0
+    v = np.where(moving, speed, 1.0)
+    return np.where(moving, spatial_psd(freq[None, :] / v) / v, 0.0)
+
+
 @dataclass(frozen=True)
 class Road:
     """A road as a power-law spatial displacement PSD, ``Gd(n) = level * (n/n0)**-waviness``."""
@@ -52,11 +61,7 @@ class Road:
         freq : array (f,) [Hz]
         speed : array (n,) [m/s]
         """
-        freq = np.asarray(freq, dtype=float)
-        speed = np.atleast_1d(np.asarray(speed, dtype=float))[:, None]
-        moving = speed > 0
-        v = np.where(moving, speed, 1.0)
-        return np.where(moving, self.spatial_psd(freq[None, :] / v) / v, 0.0)
+        return _temporal_psd(self.spatial_psd, freq, speed)
 
     @property
     def iso_class(self) -> str:
@@ -97,11 +102,7 @@ class MeasuredRoad:
         return np.where(inside, measured, self.fit.spatial_psd(n))
 
     def temporal_psd(self, freq, speed):
-        freq = np.asarray(freq, dtype=float)
-        speed = np.atleast_1d(np.asarray(speed, dtype=float))[:, None]
-        moving = speed > 0
-        v = np.where(moving, speed, 1.0)
-        return np.where(moving, self.spatial_psd(freq[None, :] / v) / v, 0.0)
+        return _temporal_psd(self.spatial_psd, freq, speed)
 
     @property
     def level(self) -> float:

@@ -15,14 +15,16 @@ Evaluation
 Each setup is swept and linearised on its own (:func:`~aeroride.core.quasistatic.sweep`,
 :func:`~aeroride.core.linear.linearise`); then the linear models of a block of setups are stacked
 along the speed axis and their contact-load FRF, PSD and variance are computed in one batch. The
-FRF is the pole-residue form of :func:`aeroride.core.response.frf` written as one real matrix
-product per block (instead of an ``einsum``; the same formula, about 5 times faster); speeds with
-an ill-conditioned eigenvector matrix use :func:`~aeroride.core.response.frf_direct`, as
-``frf`` does. The frequency grid is refined per setup exactly as
-:func:`~aeroride.core.response.response` does it (1025 points, doubled until the RMS of every
-valid speed changes by less than ``rtol``), reusing the points already computed, so every setup
-gets the grid its single analysis would get; RHPI is :func:`aeroride.core.rhpi.rhpi`, circuit by
-circuit. The results equal those of ``analyze`` to rounding.
+FRF is the pole-residue form of :func:`aeroride.core.response.frf`, with the residues, Ds and E
+folded into one real matrix per speed (computed once per setup) and the pole responses laid out
+frequency-last in cache-sized blocks, the wheelbase delay by angle addition: the same formula,
+about 2.5 times faster than ``frf`` with ``delayed_sum``; speeds with an ill-conditioned
+eigenvector matrix use :func:`~aeroride.core.response.frf_direct`, as ``frf`` does. The
+frequency grid is refined per setup exactly as :func:`~aeroride.core.response.response` does it
+(1025 points, doubled until the RMS of every valid speed changes by less than ``rtol``), reusing
+the points already computed, so every setup gets the grid its single analysis would get; RHPI is
+:func:`aeroride.core.rhpi.rhpi`, circuit by circuit. The results equal those of ``analyze`` to
+rounding.
 
 Large designs are split into chunks evaluated by worker processes
 (:class:`concurrent.futures.ProcessPoolExecutor`) or on a Dask cluster (``scheduler=``, needs
@@ -66,7 +68,7 @@ __all__ = [
 
 START_POINTS = 1025  # frequency points of the first grid, as response()
 MAX_POINTS = 2**18 + 1
-_BLOCK = 2**14  # (speed, frequency) points of one FRF block: work arrays stay in the cache
+_BLOCK = 2**13  # (speed, frequency) points of one FRF block: work arrays stay in the cache
 
 
 class StudyError(AeroRideError):
@@ -796,8 +798,8 @@ def _run_dask(scheduler, chunks, args, finished) -> None:
         ) from None
     own = not isinstance(scheduler, Client)
     try:
-        client = Client(scheduler) if own else scheduler
-    except OSError as err:
+        client = Client(scheduler, timeout="20s") if own else scheduler
+    except (OSError, TimeoutError) as err:
         raise StudyError(f"cannot reach the Dask scheduler {scheduler!r}: {err}") from None
     try:
         shared = client.scatter(list(args), broadcast=True)
@@ -813,8 +815,3 @@ def _run_dask(scheduler, chunks, args, finished) -> None:
     finally:
         if own:
             client.close()
-
-
-def axle_names() -> tuple[str, ...]:
-    """The axle order of the arrays: (front, rear)."""
-    return AXLES

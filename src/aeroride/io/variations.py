@@ -550,8 +550,9 @@ def seed_preset(car: Car, steps: Mapping[str, object] | None = None) -> list[Set
     """The seed's one-at-a-time study around a baseline (Figure 11's columns).
 
     Baseline; front and rear static ride height up and down; front and rear bump-stop gap up and
-    down; aero balance forward and back at constant total downforce; a soft and a stiff
-    suspension (every spring rate, corner and heave, scaled).
+    down; aero balance forward and back at constant total downforce (not for a car given by an
+    ``aero.map`` grid); a soft and a stiff suspension (every spring rate, corner and heave,
+    scaled).
 
     Parameters
     ----------
@@ -590,12 +591,17 @@ def seed_preset(car: Car, steps: Mapping[str, object] | None = None) -> list[Set
             Setup(f"{axle} bump-stop gap +{gap}", (vary(k, f"+{gap}"),), f"{axle} bump-stop gap"),
             Setup(f"{axle} bump-stop gap -{gap}", (vary(k, f"-{gap}"),), f"{axle} bump-stop gap"),
         ]
-    setups += [
-        Setup(
-            f"aero balance +{bal:g} (forward)", (vary(BALANCE_SHIFT, f"+{bal:g}"),), "aero balance"
-        ),
-        Setup(f"aero balance -{bal:g} (back)", (vary(BALANCE_SHIFT, f"-{bal:g}"),), "aero balance"),
-    ]
+    if "map" not in (doc.get("aero") or {}):  # an aeromap grid has no polynomial to shift
+        setups += [
+            Setup(
+                f"aero balance +{bal:g} (forward)",
+                (vary(BALANCE_SHIFT, f"+{bal:g}"),),
+                "aero balance",
+            ),
+            Setup(
+                f"aero balance -{bal:g} (back)", (vary(BALANCE_SHIFT, f"-{bal:g}"),), "aero balance"
+            ),
+        ]
     rate_keys = [f"{ax}.spring_rate" for ax in ("front", "rear")]
     rate_keys += [
         f"{ax}.heave.spring_rate"
