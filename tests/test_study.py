@@ -291,7 +291,7 @@ def test_batched_frf_equals_core_frf(monkeypatch, direct):
     from tests.conftest import make_car
 
     if direct:  # every speed "ill-conditioned": the frf_direct fallback
-        monkeypatch.setattr(st, "_COND_LIMIT", 0.0)
+        monkeypatch.setattr(st, "well_conditioned", lambda vec: np.zeros(vec.shape[0], bool))
     for tyre_damping in ((0.0, 0.0), (150.0, 180.0)):
         car = make_car(tyre_damping=tyre_damping)
         lin = ar.linearise(ar.sweep(car, np.array([0.0, 20.0, 45.0, 70.0])))

@@ -100,6 +100,11 @@ def _assign(share: np.ndarray, lam: np.ndarray) -> list[tuple[int, int]]:
     return best
 
 
+def unstable_roots(lam: np.ndarray) -> np.ndarray:
+    """bool (n,): any root of the speed's eigenvalues (n, k) in the right half plane."""
+    return np.any(lam.real > UNSTABLE_TOL * np.maximum(np.abs(lam), 1.0), axis=1)
+
+
 def modes(lin: LinearModel) -> ModesResult:
     """Natural frequencies, damping ratios and stability at every speed."""
     lam, vec = lin.eig  # (n, 8), (n, 8, 8)
@@ -128,7 +133,7 @@ def modes(lin: LinearModel) -> ModesResult:
                 zeta[k, dof] = -(rr[0] + rr[1]) / (2 * wn) if wn > 0 else np.inf
                 if prod < 0:  # one root in the right half plane: divergence
                     zeta[k, dof] = -abs(zeta[k, dof]) if zeta[k, dof] != 0 else -np.inf
-    unstable = np.any(lam.real > UNSTABLE_TOL * np.maximum(np.abs(lam), 1.0), axis=1)
+    unstable = unstable_roots(lam)
     return ModesResult(
         speed=lin.speed,
         eigenvalues=lam,

@@ -73,7 +73,7 @@ def frf(lin: LinearModel, freq) -> np.ndarray:
     """Contact-load FRF per road input (n_speed, n_freq, 2, 2) [N/m], pole-residue form."""
     omega = 2 * np.pi * np.asarray(freq, dtype=float)
     lam, vec = lin.eig
-    ok = np.linalg.cond(vec) < _COND_LIMIT
+    ok = well_conditioned(vec)
     if ok.all():
         return _pole_residue(lam, vec, lin.B, lin.Cs, lin.Ds, lin.E, omega)
     out = np.empty((lam.shape[0], omega.size, 2, 2), dtype=complex)
@@ -96,15 +96,49 @@ def _subset(lin: LinearModel, mask) -> LinearModel:
     return dataclasses.replace(lin, **kw)
 
 
-def delayed_sum(h_axle: np.ndarray, freq, tau) -> np.ndarray:
-    """``H = H_f + H_r * exp(-j*w*tau)`` per output (n_speed, n_freq, 2) (seed eq. 7)."""
-    omega = 2 * np.pi * np.asarray(freq, dtype=float)
+def delay_factor(omega, tau) -> np.ndarray:
+    """``exp(-j*omega*tau)`` (n_speed, n_freq), zero where tau is infinite (at rest).
+
+    For a uniform ``omega`` by angle addition on blocks of 64 points: exact trigonometry at the
+    block starts and the 64 offsets, one complex product per point (rounding ~1e-16, as direct
+    evaluation, for a fraction of the cost of an exp per point).
+    """
+    omega = np.asarray(omega, dtype=float)
     tau = np.asarray(tau, dtype=float)
     finite = np.isfinite(tau)
-    delay = np.where(
-        finite[:, None], np.exp(-1j * omega[None, :] * np.where(finite, tau, 0)[:, None]), 0
-    )
+    t = np.where(finite, tau, 0.0)
+    nf = omega.size
+    step = (omega[-1] - omega[0]) / (nf - 1) if nf > 1 else 0.0
+    if nf > 1 and np.allclose(np.diff(omega), step, rtol=1e-9, atol=0.0):
+        nb = -(-nf // 64)
+        starts = omega[0] + step * 64.0 * np.arange(nb)
+        offsets = step * np.arange(64.0)
+        e_start = np.exp(-1j * starts[None, :] * t[:, None])  # (rows, nb)
+        e_off = np.exp(-1j * offsets[None, :] * t[:, None])  # (rows, 64)
+        e = (e_start[:, :, None] * e_off[:, None, :]).reshape(t.size, nb * 64)[:, :nf]
+    else:
+        e = np.exp(-1j * omega[None, :] * t[:, None])
+    e[~finite] = 0.0
+    return e
+
+
+def delayed_sum(h_axle: np.ndarray, freq, tau) -> np.ndarray:
+    """``H = H_f + H_r * exp(-j*w*tau)`` per output (n_speed, n_freq, 2) (seed eq. 7)."""
+    delay = delay_factor(2 * np.pi * np.asarray(freq, dtype=float), tau)
     return h_axle[..., 0] + h_axle[..., 1] * delay[:, :, None]
+
+
+def simpson_weights(freq: np.ndarray) -> np.ndarray:
+    """Composite Simpson weights of a uniform grid with an odd number of points."""
+    w = np.full(freq.size, 2.0)
+    w[1::2] = 4.0
+    w[0] = w[-1] = 1.0
+    return w * (freq[1] - freq[0]) / 3.0
+
+
+def well_conditioned(vec: np.ndarray) -> np.ndarray:
+    """bool (n,): the eigenvector matrices are safe for the pole-residue form."""
+    return np.linalg.cond(vec) < _COND_LIMIT
 
 
 @dataclass(frozen=True)
@@ -158,14 +192,6 @@ class ResponseResult:
         return pd.DataFrame(cols)
 
 
-def _simpson_weights(freq: np.ndarray) -> np.ndarray:
-    """Composite Simpson weights of a uniform grid with an odd number of points."""
-    w = np.full(freq.size, 2.0)
-    w[1::2] = 4.0
-    w[0] = w[-1] = 1.0
-    return w * (freq[1] - freq[0]) / 3.0
-
-
 def _psd(lin, road, freq, h_axle):
     """FRF with the delay (n, f, 2) and contact-load PSD (n, f, 2) at the grid ``freq``."""
     h = delayed_sum(h_axle, freq, lin.tau)
@@ -210,7 +236,7 @@ def response(
     freq = np.linspace(f_lo, f_hi, start_points)
     h_axle = frf(lin, freq)
     h, g, psd = _psd(lin, road, freq, h_axle)
-    var = psd.transpose(0, 2, 1) @ _simpson_weights(freq)
+    var = psd.transpose(0, 2, 1) @ simpson_weights(freq)
     while True:
         # double the grid: the FRF and PSD are computed at the new midpoints only
         mid = 0.5 * (freq[:-1] + freq[1:])
@@ -219,7 +245,7 @@ def response(
         freq = np.linspace(f_lo, f_hi, 2 * freq.size - 1)
         h_axle, h = _interleave(h_axle, h_axle_mid), _interleave(h, h_mid)
         g, psd = _interleave(g, g_mid), _interleave(psd, psd_mid)
-        prev, var = var, psd.transpose(0, 2, 1) @ _simpson_weights(freq)
+        prev, var = var, psd.transpose(0, 2, 1) @ simpson_weights(freq)
         rms0, rms1 = np.sqrt(prev), np.sqrt(var)
         with np.errstate(invalid="ignore", divide="ignore"):
             rel = np.where(rms1 > 0, np.abs(rms1 - rms0) / np.where(rms1 > 0, rms1, 1), 0.0)

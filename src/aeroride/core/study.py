@@ -44,14 +44,16 @@ import numpy as np
 
 from aeroride.core.car import Car
 from aeroride.core.linear import LinearModel, linearise
-from aeroride.core.modes import UNSTABLE_TOL
+from aeroride.core.modes import unstable_roots
 from aeroride.core.quasistatic import AXLES, KPH, sweep
 from aeroride.core.response import (
-    _COND_LIMIT,
     DEFAULT_BAND,
     LIFT_OFF_SHARE,
     ResponseResult,
+    delay_factor,
     frf_direct,
+    simpson_weights,
+    well_conditioned,
 )
 from aeroride.core.rhpi import Circuit, RhpiResult, rhpi
 from aeroride.core.road import iso8608
@@ -278,7 +280,7 @@ class _Setup:
     npts: int = 0
     var_prev: np.ndarray | None = None
     var: np.ndarray | None = None
-    h2: np.ndarray | None = None  # (n, 2, f) |H|^2 on the current grid
+    h2: np.ndarray | None = None  # (n, 2, f) contact-load PSD on the current grid [N^2/Hz]
     change: float = math.inf
     done: bool = False
 
@@ -297,7 +299,7 @@ def _modal(lin: LinearModel) -> dict[str, np.ndarray]:
     """
     lam, vec = np.linalg.eig(lin.A)
     n = lam.shape[0]
-    ok = np.linalg.cond(vec) < _COND_LIMIT
+    ok = well_conditioned(vec)
     wt = np.zeros((n, 8, 18))
     if ok.any():
         m = int(ok.sum())
@@ -318,26 +320,6 @@ def _modal(lin: LinearModel) -> dict[str, np.ndarray]:
 
 def _stack(modals: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
     return {k: np.concatenate([m[k] for m in modals]) for k in modals[0]}
-
-
-def _delay(omega: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cos and -sin of ``omega * tau`` (rows, f) for a uniform ``omega``; zero where tau = inf.
-
-    By angle addition on blocks of 64 points: exact trigonometry on the block starts and on the
-    64 offsets, one complex product per point (rounding ~1e-16, as direct evaluation).
-    """
-    finite = np.isfinite(tau)
-    t = np.where(finite, tau, 0.0)
-    nf = omega.size
-    step = (omega[-1] - omega[0]) / (nf - 1) if nf > 1 else 0.0
-    nb = -(-nf // 64)
-    starts = omega[0] + step * 64.0 * np.arange(nb)
-    offsets = step * np.arange(64.0)
-    e_start = np.exp(-1j * starts[None, :] * t[:, None])  # (rows, nb)
-    e_off = np.exp(-1j * offsets[None, :] * t[:, None])  # (rows, 64)
-    e = (e_start[:, :, None] * e_off[:, None, :]).reshape(t.size, nb * 64)[:, :nf]
-    e[~finite] = 0.0
-    return e.real, e.imag
 
 
 def _contact_h2(md: dict[str, np.ndarray], omega: np.ndarray, template: LinearModel) -> np.ndarray:
@@ -367,7 +349,8 @@ def _contact_h2(md: dict[str, np.ndarray], omega: np.ndarray, template: LinearMo
         sub = dataclasses.replace(template, **{k: md[k][bad] for k in _DIRECT})
         hd = frf_direct(sub, omega / (2 * np.pi)).reshape(-1, nf, 4)
         hh[bad] = np.concatenate([hd.real, hd.imag], axis=2).transpose(0, 2, 1)
-    c, s = _delay(omega, md["tau"])
+    e = delay_factor(omega, md["tau"])
+    c, s = e.real, e.imag
     out = np.empty((rows, 2, nf))
     for i in range(2):  # H_i = H_i0 + H_i1 * (c + j s)
         r0, r1, m0, m1 = hh[:, 2 * i], hh[:, 2 * i + 1], hh[:, 4 + 2 * i], hh[:, 5 + 2 * i]
@@ -381,14 +364,6 @@ def _contact_h2(md: dict[str, np.ndarray], omega: np.ndarray, template: LinearMo
         im *= im
         out[:, i] += im
     return out
-
-
-def _simpson_weights(npts: int, step: float) -> np.ndarray:
-    """Composite Simpson weights of an odd number of uniform points."""
-    w = np.full(npts, 2.0)
-    w[1::2] = 4.0
-    w[0] = w[-1] = 1.0
-    return w * step / 3.0
 
 
 def _grid(band, npts):
@@ -412,21 +387,21 @@ def _evaluate_block(items: list[_Setup], road, band, rtol) -> None:
         for r0 in range(0, rows, per_block):
             sl = slice(r0, r0 + per_block)
             h2[sl] = _contact_h2({k: v[sl] for k, v in st.items()}, omega, active[0].lin)
-        weights = _simpson_weights(npts, (band[1] - band[0]) / (npts - 1))
+        weights = simpson_weights(_grid(band, npts))
         r0 = 0
         still = []
         for it in active:
             n = it.lin.speed.size
             part = h2[r0 : r0 + n]
             r0 += n
+            part = part * road.temporal_psd(f_new, it.lin.speed)[:, None, :]  # PSD [N^2/Hz]
             if it.h2 is None:
                 full = part
             else:
                 full = np.empty((n, 2, npts))
                 full[:, :, 0::2] = it.h2
                 full[:, :, 1::2] = part
-            g = road.temporal_psd(freq, it.lin.speed)  # (n, f)
-            var = np.einsum("nf,naf->na", g * weights, full)
+            var = full @ weights  # (n, 2) [N^2]
             it.h2, it.npts = full, npts
             if it.var is not None:
                 rms0, rms1 = np.sqrt(it.var), np.sqrt(var)
@@ -449,11 +424,6 @@ def _evaluate_block(items: list[_Setup], road, band, rtol) -> None:
         active = still
         fresh = True
         npts = 2 * npts - 1
-
-
-def _unstable(lam: np.ndarray) -> np.ndarray:
-    """Any root in the right half plane, per speed (the criterion of core.modes)."""
-    return np.any(lam.real > UNSTABLE_TOL * np.maximum(np.abs(lam), 1.0), axis=1)
 
 
 def evaluate(
@@ -574,7 +544,7 @@ def _evaluate_cars(cars, circuits, road, speed, band, rtol, keep_sweep) -> list[
             continue
         lin = linearise(sw)
         modal = _modal(lin)
-        valid = ~_unstable(modal["lam"]) & ~np.maximum.accumulate(sw.grounded)
+        valid = ~unstable_roots(modal["lam"]) & ~np.maximum.accumulate(sw.grounded)
         items.append(_Setup(lin, modal=modal, valid=valid))
         sweeps.append(sw)
     _evaluate_block(items, road, band, rtol)

@@ -126,6 +126,11 @@ def parse_unit(text: str, file: str | Path, key: str):
         ) from None
 
 
+# SI scale factor of each (unit text, dimension) already read: pint parses a unit once, so that
+# building many cars (setup studies) costs microseconds per value, not a pint parse.
+_SI_FACTORS: dict[tuple[str, str], float] = {}
+
+
 def quantity(value, dimension: str, file: str | Path, key: str, *, bare_zero: bool = False):
     """Parse a value with a unit and return its SI magnitude as a float.
 
@@ -167,16 +172,23 @@ def quantity(value, dimension: str, file: str | Path, key: str, *, bare_zero: bo
     magnitude_text, unit_text = match.groups()
     if not unit_text:
         raise CarFileError(file, key, f'{expected}, got "{value}", a number without a unit')
-    unit = parse_unit(unit_text, file, key)
-    if unit.dimensionality != dim.dimensionality:
-        raise CarFileError(
-            file, key, f'{expected}, got "{value}", {_dimension_name(unit.dimensionality)}'
-        )
-    try:
-        si = ureg.Quantity(float(magnitude_text), unit).to(dim.si).magnitude
-    except pint.errors.PintError as err:  # offset units and the like
-        raise CarFileError(file, key, f'cannot convert "{value}" to {dim.si}: {err}') from None
-    si = float(si)
+    factor = _SI_FACTORS.get((unit_text, dimension))
+    if factor is not None:
+        si = float(magnitude_text) * factor
+    else:
+        unit = parse_unit(unit_text, file, key)
+        if unit.dimensionality != dim.dimensionality:
+            raise CarFileError(
+                file, key, f'{expected}, got "{value}", {_dimension_name(unit.dimensionality)}'
+            )
+        try:
+            si = float(ureg.Quantity(float(magnitude_text), unit).to(dim.si).magnitude)
+            one = ureg.Quantity(1.0, unit).to(dim.si).magnitude
+            zero = ureg.Quantity(0.0, unit).to(dim.si).magnitude
+        except pint.errors.PintError as err:  # offset units and the like
+            raise CarFileError(file, key, f'cannot convert "{value}" to {dim.si}: {err}') from None
+        if zero == 0.0:  # a pure scale factor (no offset unit): remember it
+            _SI_FACTORS[(unit_text, dimension)] = float(one)
     if not math.isfinite(si):
         raise CarFileError(file, key, f'"{value}" is not a finite number')
     return si
