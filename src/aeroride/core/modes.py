@@ -11,6 +11,7 @@ either a complex pair (an oscillatory mode: ``f_n = |lambda|/2pi``,
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +61,9 @@ class ModesResult:
                     )
                 )
         return pd.DataFrame(rows)
+
+
+_PERMUTATIONS = np.array(list(itertools.permutations(range(4))))  # (24, 4)
 
 
 def _pairings(items):
@@ -116,7 +120,20 @@ def modes(lin: LinearModel) -> ModesResult:
     freq = np.zeros((n, 4))
     dfreq = np.zeros((n, 4))
     zeta = np.zeros((n, 4))
-    for k in range(n):
+    # the usual case, four conjugate pairs: try the 24 assignments of the upper roots at once
+    oscillatory = np.count_nonzero(lam.imag > 0, axis=1) == 4
+    if oscillatory.any():
+        lo, sh = lam[oscillatory], share[oscillatory]
+        upper = np.argsort(lo.imag <= 0, axis=1, kind="stable")[:, :4]  # roots with Im > 0
+        sh_up = np.take_along_axis(sh, upper[:, None, :], axis=2)  # (m, dof, root)
+        value = sh_up[:, np.arange(4), _PERMUTATIONS].sum(axis=2)  # (m, 24)
+        best = _PERMUTATIONS[np.argmax(value, axis=1)]  # (m, dof) -> upper-root slot
+        r = np.take_along_axis(lo, np.take_along_axis(upper, best, axis=1), axis=1)
+        wn = np.abs(r)
+        freq[oscillatory] = wn / (2 * np.pi)
+        dfreq[oscillatory] = np.abs(r.imag) / (2 * np.pi)
+        zeta[oscillatory] = np.where(wn > 0, -r.real / np.where(wn > 0, wn, 1.0), 0.0)
+    for k in np.flatnonzero(~oscillatory):  # real roots: pair them up speed by speed
         roots = _assign(share[k], lam[k])
         for dof in range(4):
             r = lam[k, list(roots[dof])]

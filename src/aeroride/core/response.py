@@ -56,12 +56,11 @@ def _pole_residue(lam, vec, lin_b, lin_cs, ds, e, omega):
     vb = np.linalg.solve(vec, lin_b.astype(complex))  # (m, 8, 2)
     # residues R_k[i, j] = cv[i, k] * vb[k, j], laid out (m, 8, 4) for one batched matmul
     res = (cv.transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]).reshape(-1, 8, 4)
-    # 1/(jw - lam) in real arithmetic: (a - jb)/(a^2 + b^2) with a = -Re(lam), b = w - Im(lam)
-    a = -lam.real[:, None, :]
-    b = omega[None, :, None] - lam.imag[:, None, :]
-    inv = 1.0 / (a * a + b * b)
-    pole = np.empty(b.shape, dtype=complex)
-    pole.real, pole.imag = a * inv, -b * inv
+    # 1/(jw - lam), built in place: jw - lam = -Re(lam) + j(w - Im(lam))
+    pole = np.empty((lam.shape[0], omega.size, lam.shape[1]), dtype=complex)
+    pole.real[...] = -lam.real[:, None, :]
+    np.subtract(omega[None, :, None], lam.imag[:, None, :], out=pole.imag)
+    np.reciprocal(pole, out=pole)
     out = (pole @ res).reshape(-1, omega.size, 2, 2)
     out += ds[:, None]
     if np.any(e):
