@@ -72,7 +72,7 @@ def _residual_jacobian(car: Car, s: np.ndarray, q: np.ndarray):
 
 
 def solve_equilibrium(
-    car: Car, speed, *, tol: float = 1e-9, max_iter: int = 100
+    car: Car, speed, *, tol: float = 1e-9, max_iter: int = 100, initial=None
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Wheel travels at equilibrium for each speed.
 
@@ -83,6 +83,8 @@ def solve_equilibrium(
         Forward speeds [m/s].
     tol : float
         Force residual to reach [N].
+    initial : (n, 2) array, optional
+        Starting wheel travels [m]; default zero (the static state).
 
     Returns
     -------
@@ -95,7 +97,7 @@ def solve_equilibrium(
     speed = np.atleast_1d(np.asarray(speed, dtype=float))
     q = 0.5 * car.aero.air_density * speed**2
     n = speed.size
-    s = np.zeros((n, 2))
+    s = np.zeros((n, 2)) if initial is None else np.array(initial, dtype=float)
     r, jac = _residual_jacobian(car, s, q)
     norm = np.abs(r).max(axis=1)
     for _ in range(max_iter):
@@ -215,29 +217,38 @@ class SweepResult:
         return pd.DataFrame(cols)
 
 
-def _first_crossing(speed: np.ndarray, values: np.ndarray, metric) -> float | None:
-    """First speed where ``values`` (per grid speed) turns positive [m/s], or None.
+def _first_crossings(car: Car, speed: np.ndarray, s_grid, cases) -> list[float | None]:
+    """First speed [m/s] at which each metric turns positive, or None.
 
-    The bracketing grid interval is refined twice on 17 speeds with ``metric`` (vectorised over
-    speeds, positive past the crossing), then interpolated linearly: about 1e-4 of the grid
-    step, for two vectorised equilibrium solves.
+    ``cases`` holds pairs (values on the grid, metric(s, v)) where the metric is evaluated on
+    equilibrium wheel travels s at speeds v. Each bracketing grid interval is resolved on 33
+    speeds, all brackets in one vectorised equilibrium solve started from the grid solution
+    ``s_grid`` interpolated, then interpolated linearly
+    (the metrics are smooth between their kinks: the error is far below 1e-3 km/h).
     """
-    idx = np.flatnonzero(values > 0.0)
-    if idx.size == 0:
-        return None
-    i = idx[0]
-    if i == 0:
-        return float(speed[0])
-    lo, hi = float(speed[i - 1]), float(speed[i])
-    y_lo, y_hi = float(values[i - 1]), float(values[i])
-    for _ in range(2):
-        v = np.linspace(lo, hi, 17)
-        y = metric(v)
-        k = max(int(np.argmax(y > 0.0)), 1)
-        lo, hi, y_lo, y_hi = v[k - 1], v[k], y[k - 1], y[k]
-    if not (np.isfinite(y_lo) and np.isfinite(y_hi)) or y_hi == y_lo:
-        return float(hi)
-    return float(lo + (hi - lo) * (-y_lo) / (y_hi - y_lo))
+    out: list[float | None] = []
+    blocks = []
+    for k, (values, _) in enumerate(cases):
+        idx = np.flatnonzero(values > 0.0)
+        if idx.size == 0:
+            out.append(None)
+        elif idx[0] == 0:
+            out.append(float(speed[0]))
+        else:
+            out.append(None)
+            blocks.append((k, np.linspace(speed[idx[0] - 1], speed[idx[0]], 33)))
+    if blocks:
+        v_all = np.concatenate([v for _, v in blocks])
+        s0 = np.stack([np.interp(v_all, speed, s_grid[:, i]) for i in range(2)], axis=1)
+        s_all = solve_equilibrium(car, v_all, initial=s0)[0]
+        for j, (k, v) in enumerate(blocks):
+            part = slice(33 * j, 33 * (j + 1))
+            y = cases[k][1](s_all[part], v)
+            i = max(int(np.argmax(y > 0.0)), 1)
+            lo, hi, y_lo, y_hi = v[i - 1], v[i], y[i - 1], y[i]
+            ok = np.isfinite(y_lo) and np.isfinite(y_hi) and y_hi != y_lo
+            out[k] = float(lo + (hi - lo) * (-y_lo) / (y_hi - y_lo)) if ok else float(hi)
+    return out
 
 
 def sweep(car: Car, speeds=None) -> SweepResult:
@@ -298,18 +309,18 @@ def sweep(car: Car, speeds=None) -> SweepResult:
     czf_c = np.where(qs > 0, czf_c, czf0)
     czr_c = np.where(qs > 0, czr_c, czr0)
 
-    def gap_metric(i):
-        return lambda v: engagement(solve_equilibrium(car, v)[0][:, i], i)
+    def ground_metric(s_v, v):
+        return car.ground_clearance - _state(car, s_v, 0.5 * car.aero.air_density * v**2)[3].min(1)
 
-    def ground_metric(v):
-        sv = solve_equilibrium(car, v)[0]
-        return car.ground_clearance - _state(car, sv, 0.5 * car.aero.air_density * v**2)[3].min(1)
-
-    contact_speed = tuple(
-        _first_crossing(speed, engagement(s[:, i], i), gap_metric(i)) if stops[i] else None
+    cases = [
+        (engagement(s[:, i], i), lambda s_v, v, i=i: engagement(s_v[:, i], i))
         for i in range(2)
-    )
-    ground_speed = _first_crossing(speed, car.ground_clearance - h.min(axis=1), ground_metric)
+        if stops[i]
+    ]
+    cases.append((car.ground_clearance - h.min(axis=1), ground_metric))
+    found = _first_crossings(car, speed, s, cases)
+    ground_speed = found.pop()
+    contact_speed = tuple(found.pop(0) if stops[i] else None for i in range(2))
     warnings = []
     if ground_speed is not None:
         warnings.append(

@@ -207,19 +207,42 @@ def _interleave(coarse, mid):
     return out
 
 
+def start_points(lin: LinearModel, band: tuple[float, float], floor: int = 129) -> int:
+    """Points of the first uniform grid over ``band`` (2**k + 1), from the physics.
+
+    Four points per period of the wheelbase-delay ripple ``exp(-j*w*tau)`` (period 1/tau in Hz,
+    longest at the lowest speed) and two across the half-power bandwidth ``|Re(lambda)|/pi`` of
+    the sharpest oscillatory mode in the band, so that the doubling check compares grids that
+    already resolve the integrand (and cannot be fooled by aliasing).
+    """
+    f_lo, f_hi = band
+    df = np.inf
+    tau = lin.tau[np.isfinite(lin.tau)]
+    if tau.size:
+        df = min(df, 1.0 / (4.0 * tau.max()))
+    lam = lin.eig[0]
+    fd = lam.imag / (2 * np.pi)
+    sharp = (lam.real < 0) & (fd >= f_lo) & (fd <= f_hi)
+    if sharp.any():
+        df = min(df, float(np.min(-lam.real[sharp])) / (2 * np.pi))
+    n = floor if not np.isfinite(df) else max(floor, int(np.ceil((f_hi - f_lo) / df)) + 1)
+    return int(2 ** int(np.ceil(np.log2(n - 1))) + 1)
+
+
 def response(
     lin: LinearModel,
     road,
     *,
     band: tuple[float, float] = DEFAULT_BAND,
     rtol: float = 1e-3,
-    start_points: int = 1025,
+    first_points: int | None = None,
     max_points: int = 2**18 + 1,
 ) -> ResponseResult:
     """Contact-load PSD and RMS at each speed on a frequency grid checked to converge.
 
-    The uniform grid over ``band`` is doubled until the RMS of every speed and axle changes by
-    less than ``rtol`` (0.1 % by default, MODEL.md section 6); the finer grid is kept.
+    The uniform grid over ``band`` starts at :func:`start_points` (or ``first_points``) and is
+    doubled until the RMS of every speed and axle changes by less than ``rtol`` (0.1 % by
+    default, MODEL.md section 6); the finer grid is kept.
 
     Raises
     ------
@@ -232,7 +255,8 @@ def response(
     md = modes(lin)
     sweep = lin.sweep
     valid = ~md.unstable & ~np.maximum.accumulate(sweep.grounded)
-    freq = np.linspace(f_lo, f_hi, start_points)
+    n0 = start_points(lin, band) if first_points is None else first_points
+    freq = np.linspace(f_lo, f_hi, n0)
     h_axle = frf(lin, freq)
     h, g, psd = _psd(lin, road, freq, h_axle)
     var = psd.transpose(0, 2, 1) @ simpson_weights(freq)

@@ -53,6 +53,7 @@ from aeroride.core.response import (
     delay_factor,
     frf_direct,
     simpson_weights,
+    start_points,
     well_conditioned,
 )
 from aeroride.core.rhpi import Circuit, RhpiResult, rhpi
@@ -68,7 +69,6 @@ __all__ = [
     "run_study",
 ]
 
-START_POINTS = 1025  # frequency points of the first grid, as response()
 MAX_POINTS = 2**18 + 1
 _BLOCK = 2**13  # (speed, frequency) points of one FRF block: work arrays stay in the cache
 
@@ -373,7 +373,8 @@ def _grid(band, npts):
 def _evaluate_block(items: list[_Setup], road, band, rtol) -> None:
     """Refine the frequency grid of every setup of ``items`` until its RMS converges."""
     active = [it for it in items if it.lin is not None and not it.error]
-    npts, fresh = START_POINTS, None
+    npts = max((start_points(it.lin, band) for it in active), default=129)
+    fresh = None
     while active:
         freq = _grid(band, npts)
         new = slice(None) if fresh is None else slice(1, None, 2)  # points not computed yet
