@@ -50,36 +50,40 @@ def frf_direct(lin: LinearModel, freq) -> np.ndarray:
     return (cq + jw * cdq) @ qh + kt + jw * lin.E[:, None]
 
 
-def _pole_residue(lam, vec, lin_b, lin_cs, ds, e, omega):
-    """``Cs V diag(1/(jw - lam)) V^-1 B + Ds + jw E`` for a stack of speeds (m, f, 2, 2)."""
-    cv = lin_cs @ vec  # (m, 2, 8)
-    vb = np.linalg.solve(vec, lin_b.astype(complex))  # (m, 8, 2)
-    # residues R_k[i, j] = cv[i, k] * vb[k, j], laid out (m, 8, 4) for one batched matmul
-    res = (cv.transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]).reshape(-1, 8, 4)
-    # 1/(jw - lam), built in place: jw - lam = -Re(lam) + j(w - Im(lam))
-    pole = np.empty((lam.shape[0], omega.size, lam.shape[1]), dtype=complex)
-    pole.real[...] = -lam.real[:, None, :]
-    np.subtract(omega[None, :, None], lam.imag[:, None, :], out=pole.imag)
-    np.reciprocal(pole, out=pole)
-    out = (pole @ res).reshape(-1, omega.size, 2, 2)
-    out += ds[:, None]
-    if np.any(e):
-        out += 1j * omega[None, :, None, None] * e[:, None]
-    return out
+def residues(lin: LinearModel):
+    """Pole-residue data of the FRF, computed once per linear model (cached on it).
+
+    Returns ``(ok, lam, res)``: the speeds whose eigenvector matrix is well conditioned, their
+    eigenvalues (m, 8) and residues ``R_k[i, j] = (Cs v_k)_i (w_k B)_j`` laid out (m, 8, 4).
+    """
+    cache = lin.__dict__.get("_residues")
+    if cache is None:
+        lam, vec = lin.eig
+        ok = well_conditioned(vec)
+        cv = lin.Cs[ok] @ vec[ok]  # (m, 2, 8)
+        vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8, 2)
+        res = (cv.transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]).reshape(-1, 8, 4)
+        cache = lin.__dict__["_residues"] = (ok, lam[ok], res)
+    return cache
 
 
 def frf(lin: LinearModel, freq) -> np.ndarray:
     """Contact-load FRF per road input (n_speed, n_freq, 2, 2) [N/m], pole-residue form."""
     omega = 2 * np.pi * np.asarray(freq, dtype=float)
-    lam, vec = lin.eig
-    ok = well_conditioned(vec)
+    ok, lam, res = residues(lin)
+    # 1/(jw - lam), built in place: jw - lam = -Re(lam) + j(w - Im(lam))
+    pole = np.empty((lam.shape[0], omega.size, lam.shape[1]), dtype=complex)
+    pole.real[...] = -lam.real[:, None, :]
+    np.subtract(omega[None, :, None], lam.imag[:, None, :], out=pole.imag)
+    np.reciprocal(pole, out=pole)
+    h = (pole @ res).reshape(-1, omega.size, 2, 2)
+    h += lin.Ds[ok][:, None]
+    if np.any(lin.E):
+        h += 1j * omega[None, :, None, None] * lin.E[ok][:, None]
     if ok.all():
-        return _pole_residue(lam, vec, lin.B, lin.Cs, lin.Ds, lin.E, omega)
-    out = np.empty((lam.shape[0], omega.size, 2, 2), dtype=complex)
-    if ok.any():
-        out[ok] = _pole_residue(
-            lam[ok], vec[ok], lin.B[ok], lin.Cs[ok], lin.Ds[ok], lin.E[ok], omega
-        )
+        return h
+    out = np.empty((ok.size, omega.size, 2, 2), dtype=complex)
+    out[ok] = h
     out[~ok] = frf_direct(_subset(lin, ~ok), freq)
     return out
 
@@ -256,18 +260,23 @@ def response(
     sweep = lin.sweep
     valid = ~md.unstable & ~np.maximum.accumulate(sweep.grounded)
     n0 = start_points(lin, band) if first_points is None else first_points
-    freq = np.linspace(f_lo, f_hi, n0)
+    # the first check compares the first grid with its doubling: both come from one evaluation
+    # on the doubled grid (the first grid is its even points)
+    freq = np.linspace(f_lo, f_hi, 2 * n0 - 1)
     h_axle = frf(lin, freq)
     h, g, psd = _psd(lin, road, freq, h_axle)
-    var = psd.transpose(0, 2, 1) @ simpson_weights(freq)
+    var = psd[:, ::2].transpose(0, 2, 1) @ simpson_weights(freq[::2])
+    first = True
     while True:
-        # double the grid: the FRF and PSD are computed at the new midpoints only
-        mid = 0.5 * (freq[:-1] + freq[1:])
-        h_axle_mid = frf(lin, mid)
-        h_mid, g_mid, psd_mid = _psd(lin, road, mid, h_axle_mid)
-        freq = np.linspace(f_lo, f_hi, 2 * freq.size - 1)
-        h_axle, h = _interleave(h_axle, h_axle_mid), _interleave(h, h_mid)
-        g, psd = _interleave(g, g_mid), _interleave(psd, psd_mid)
+        if not first:
+            # double the grid: the FRF and PSD are computed at the new midpoints only
+            mid = 0.5 * (freq[:-1] + freq[1:])
+            h_axle_mid = frf(lin, mid)
+            h_mid, g_mid, psd_mid = _psd(lin, road, mid, h_axle_mid)
+            freq = np.linspace(f_lo, f_hi, 2 * freq.size - 1)
+            h_axle, h = _interleave(h_axle, h_axle_mid), _interleave(h, h_mid)
+            g, psd = _interleave(g, g_mid), _interleave(psd, psd_mid)
+        first = False
         prev, var = var, psd.transpose(0, 2, 1) @ simpson_weights(freq)
         rms0, rms1 = np.sqrt(prev), np.sqrt(var)
         with np.errstate(invalid="ignore", divide="ignore"):
