@@ -1,4 +1,4 @@
-"""Setup-study throughput: vectorised in-process, process pool, and the naive loop of analyze().
+"""Setup-study throughput: in-process study, process pool, and the naive loop of analyze().
 
 All three evaluate the same Latin-hypercube design of the example car (rear and front bump-stop
 gap, spring rates, aero balance, rear ride height) on 47 speeds (0-230 km/h in 5 km/h steps), the
@@ -89,7 +89,7 @@ def main() -> None:
     )
     rate_naive = len(sub) / t_naive
 
-    # 2. in-process, vectorised (blocks of setups through the batched FRF)
+    # 2. in-process study (each setup vectorised over speeds and frequencies)
     sub = setups[: args.setups]
     t_vec, res = _timed(lambda: st.run_study(sub, make, circuits, speeds=speeds, keep_sweep=False))
     rate_vec = len(sub) / t_vec
@@ -128,13 +128,13 @@ def main() -> None:
     print(f"{head[0]:42s} {head[1]:>7s} {head[2]:>9s} {head[3]:>9s} {head[4]:>8s} {head[5]:>6s}")
     for name, m, t, r in (
         ("naive loop of analyze() (1 process)", args.naive, t_naive, rate_naive),
-        ("in-process, vectorised", len(sub), t_vec, rate_vec),
+        ("in-process study", len(sub), t_vec, rate_vec),
         (f"process pool, {args.workers} workers", len(sub), t_pool, rate_pool),
     ):
         print(f"{name:42s} {m:7d} {t:9.2f} {r:9.1f} {60 * r:8.0f} {r / rate_naive:6.2f}")
     print(f"pool / in-process: {rate_pool / rate_vec:.2f}; results identical: {same}")
     print(f"load average after the runs: {os.getloadavg()[0]:.2f} (other processes share the CPUs)")
-    print(f"largest RHPI difference vectorised vs analyze(): {err:.1e} (relative)")
+    print(f"largest RHPI difference study vs analyze(): {err:.1e} (relative)")
     print(
         f"peak traced memory, in-process run of {n_mem} setups: {peak_vec / 2**20:.1f} MB "
         f"(work arrays of one block); result arrays of {len(sub)} setups "

@@ -19,7 +19,6 @@ import pytest
 import aeroride as ar
 from aeroride.cli.main import main
 from aeroride.core import study as st
-from aeroride.core.response import delayed_sum, frf
 from aeroride.io.carfile import car_from_dict, loads_car
 from aeroride.io.units import CarFileError
 from aeroride.io.variations import (
@@ -282,28 +281,6 @@ def test_changes_and_ranking(seed_study):
         res.names.index("stiff suspension +20 %"),
     )
     assert np.all(res.change[soft, :, 2] < 0) and np.all(res.change[stiff, :, 2] > 0)
-
-
-@pytest.mark.parametrize("direct", [False, True])
-def test_batched_frf_equals_core_frf(monkeypatch, direct):
-    """The study's real-arithmetic pole-residue FRF (or its direct fallback) against
-    response.frf, with and without tyre damping."""
-    from tests.conftest import make_car
-
-    if direct:  # every speed "ill-conditioned": the frf_direct fallback
-        monkeypatch.setattr(st, "well_conditioned", lambda vec: np.zeros(vec.shape[0], bool))
-    for tyre_damping in ((0.0, 0.0), (150.0, 180.0)):
-        car = make_car(tyre_damping=tyre_damping)
-        lin = ar.linearise(ar.sweep(car, np.array([0.0, 20.0, 45.0, 70.0])))
-        freq = np.linspace(0.1, 60.0, 301)
-        ref = np.abs(delayed_sum(frf(lin, freq), freq, lin.tau)) ** 2  # (n, f, 2)
-        modal = st._modal(lin)
-        assert modal["ok"].all() != direct
-        stacked = st._stack([modal, modal])
-        got = st._contact_h2(stacked, 2 * np.pi * freq, lin)  # (2n, 2, f)
-        for k in range(2):
-            part = got[k * 4 : (k + 1) * 4].transpose(0, 2, 1)
-            np.testing.assert_allclose(part, ref, rtol=1e-10, atol=1e-12 * ref.max())
 
 
 def test_failed_setups_are_recorded(car, circuits):

@@ -233,32 +233,9 @@ def start_points(lin: LinearModel, band: tuple[float, float], floor: int = 129) 
     return int(2 ** int(np.ceil(np.log2(n - 1))) + 1)
 
 
-def response(
-    lin: LinearModel,
-    road,
-    *,
-    band: tuple[float, float] = DEFAULT_BAND,
-    rtol: float = 1e-3,
-    first_points: int | None = None,
-    max_points: int = 2**18 + 1,
-) -> ResponseResult:
-    """Contact-load PSD and RMS at each speed on a frequency grid checked to converge.
-
-    The uniform grid over ``band`` starts at :func:`start_points` (or ``first_points``) and is
-    doubled until the RMS of every speed and axle changes by less than ``rtol`` (0.1 % by
-    default, MODEL.md section 6); the finer grid is kept.
-
-    Raises
-    ------
-    ConvergenceError
-        If ``max_points`` is reached first (names the speed with the largest change).
-    """
+def _converged_psd(lin, road, band, rtol, valid, first_points, max_points):
+    """The grid-doubling loop on the rows of ``lin`` (speeds, or setups x speeds)."""
     f_lo, f_hi = band
-    if not (0 < f_lo < f_hi):
-        raise ValueError(f"frequency band {band}: expected 0 < low < high [Hz]")
-    md = modes(lin)
-    sweep = lin.sweep
-    valid = ~md.unstable & ~np.maximum.accumulate(sweep.grounded)
     n0 = start_points(lin, band) if first_points is None else first_points
     # the first check compares the first grid with its doubling: both come from one evaluation
     # on the doubled grid (the first grid is its even points)
@@ -284,13 +261,16 @@ def response(
         rel = np.where(valid[:, None], rel, 0.0)
         change = float(rel.max())
         if change < rtol:
-            break
+            return freq, h_axle, h, g, psd, var, change
         if freq.size >= max_points:
             k = int(np.unravel_index(np.argmax(rel), rel.shape)[0])
             raise ConvergenceError(
                 f"contact-load RMS not converged on {freq.size} frequency points: it still "
                 f"changes by {change:.2%} at {lin.speed[k] / KPH:.1f} km/h"
             )
+
+
+def _warnings(md: ModesResult, sweep, var, valid) -> tuple[str, ...]:
     warnings = []
     if md.unstable.any():
         warnings.append(
@@ -308,6 +288,40 @@ def response(
                 f"(up to {share[risky[:, i], i].max():.0%}): the tyre leaves the ground often and "
                 "the linear model is out of its depth"
             )
+    return tuple(warnings)
+
+
+def _check_band(band):
+    if not (0 < band[0] < band[1]):
+        raise ValueError(f"frequency band {band}: expected 0 < low < high [Hz]")
+
+
+def response(
+    lin: LinearModel,
+    road,
+    *,
+    band: tuple[float, float] = DEFAULT_BAND,
+    rtol: float = 1e-3,
+    first_points: int | None = None,
+    max_points: int = 2**18 + 1,
+) -> ResponseResult:
+    """Contact-load PSD and RMS at each speed on a frequency grid checked to converge.
+
+    The uniform grid over ``band`` starts at :func:`start_points` (or ``first_points``) and is
+    doubled until the RMS of every speed and axle changes by less than ``rtol`` (0.1 % by
+    default, MODEL.md section 6); the finer grid is kept.
+
+    Raises
+    ------
+    ConvergenceError
+        If ``max_points`` is reached first (names the speed with the largest change).
+    """
+    _check_band(band)
+    md = modes(lin)
+    valid = ~md.unstable & ~np.maximum.accumulate(lin.sweep.grounded)
+    freq, h_axle, h, g, psd, var, change = _converged_psd(
+        lin, road, band, rtol, valid, first_points, max_points
+    )
     return ResponseResult(
         linear=lin,
         modes=md,
@@ -320,5 +334,5 @@ def response(
         variance=var,
         grid_change=change,
         valid=valid,
-        warnings=tuple(warnings),
+        warnings=_warnings(md, lin.sweep, var, valid),
     )

@@ -12,19 +12,13 @@ study receives a function ``make_car(setup) -> Car``.
 
 Evaluation
 ----------
-Each setup is swept and linearised on its own (:func:`~aeroride.core.quasistatic.sweep`,
-:func:`~aeroride.core.linear.linearise`); then the linear models of a block of setups are stacked
-along the speed axis and their contact-load FRF, PSD and variance are computed in one batch. The
-FRF is the pole-residue form of :func:`aeroride.core.response.frf`, with the residues, Ds and E
-folded into one real matrix per speed (computed once per setup) and the pole responses laid out
-frequency-last in cache-sized blocks, the wheelbase delay by angle addition: the same formula,
-about 2.5 times faster than ``frf`` with ``delayed_sum``; speeds with an ill-conditioned
-eigenvector matrix use :func:`~aeroride.core.response.frf_direct`, as ``frf`` does. The
-frequency grid is refined per setup exactly as :func:`~aeroride.core.response.response` does it
-(1025 points, doubled until the RMS of every valid speed changes by less than ``rtol``), reusing
-the points already computed, so every setup gets the grid its single analysis would get; RHPI is
-:func:`aeroride.core.rhpi.rhpi`, circuit by circuit. The results equal those of ``analyze`` to
-rounding.
+Each setup goes through the core pipeline on its own: :func:`~aeroride.core.quasistatic.sweep`,
+:func:`~aeroride.core.linear.linearise`, :func:`~aeroride.core.response.response` (vectorised
+over speeds and frequencies, on the grid that setup's own analysis converges on) and
+:func:`~aeroride.core.rhpi.rhpi`, circuit by circuit: the results are those of ``analyze``.
+Stacking the linear models of many setups into one batch was measured and dropped: with 16 setups
+the batch's work arrays (~100 MB) fall out of the cache and it ran three times slower per setup
+than one setup at a time, so setups are spread over processes instead.
 
 Large designs are split into chunks evaluated by worker processes
 (:class:`concurrent.futures.ProcessPoolExecutor`) or on a Dask cluster (``scheduler=``, needs
@@ -43,19 +37,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from aeroride.core.car import Car
-from aeroride.core.linear import LinearModel, linearise
-from aeroride.core.modes import unstable_roots
-from aeroride.core.quasistatic import AXLES, KPH, sweep
-from aeroride.core.response import (
-    DEFAULT_BAND,
-    LIFT_OFF_SHARE,
-    ResponseResult,
-    delay_factor,
-    frf_direct,
-    simpson_weights,
-    start_points,
-    well_conditioned,
-)
+from aeroride.core.linear import linearise
+from aeroride.core.quasistatic import KPH, sweep
+from aeroride.core.response import DEFAULT_BAND, response
 from aeroride.core.rhpi import Circuit, RhpiResult, rhpi
 from aeroride.core.road import iso8608
 from aeroride.errors import AeroRideError
@@ -68,9 +52,6 @@ __all__ = [
     "one_at_a_time",
     "run_study",
 ]
-
-MAX_POINTS = 2**18 + 1
-_BLOCK = 2**13  # (speed, frequency) points of one FRF block: work arrays stay in the cache
 
 
 class StudyError(AeroRideError):
@@ -269,164 +250,6 @@ class StudyResult:
 # Evaluation of a block of setups
 
 
-@dataclass
-class _Setup:
-    """One setup during evaluation: its linear model and grid state."""
-
-    lin: LinearModel | None
-    modal: dict | None = None
-    error: str = ""
-    valid: np.ndarray | None = None
-    npts: int = 0
-    var_prev: np.ndarray | None = None
-    var: np.ndarray | None = None
-    h2: np.ndarray | None = None  # (n, 2, f) contact-load PSD on the current grid [N^2/Hz]
-    change: float = math.inf
-    done: bool = False
-
-
-_DIRECT = ("M", "C", "K", "B0", "B1", "Cs", "Ds", "E")
-
-
-def _modal(lin: LinearModel) -> dict[str, np.ndarray]:
-    """Pole-residue data of every speed, computed once per setup.
-
-    ``H(jw) = sum_k R_k / (jw - lambda_k) + Ds + jw E`` with ``R_k = (Cs v_k)(w_k B)``
-    (:func:`aeroride.core.response.frf`), stored as the real matrix ``wt`` (n, 8, 18) that maps
-    the real and imaginary parts of the 8 pole responses, 1 and w to the real and imaginary parts
-    of the 4 FRF entries (H00, H01, H10, H11). Speeds with an ill-conditioned eigenvector matrix
-    (``ok`` False) keep their matrices for :func:`aeroride.core.response.frf_direct`.
-    """
-    lam, vec = np.linalg.eig(lin.A)
-    n = lam.shape[0]
-    ok = well_conditioned(vec)
-    wt = np.zeros((n, 8, 18))
-    if ok.any():
-        m = int(ok.sum())
-        cv = lin.Cs[ok] @ vec[ok]  # (m, 2, 8)
-        vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8, 2)
-        res = cv[:, :, None, :] * vb.transpose(0, 2, 1)[:, None, :, :]  # (m, out, in, pole)
-        res = res.reshape(m, 4, 8)
-        w = np.zeros((m, 8, 18))
-        w[:, :4, :8], w[:, :4, 8:16] = res.real, -res.imag
-        w[:, 4:, :8], w[:, 4:, 8:16] = res.imag, res.real
-        w[:, :4, 16] = lin.Ds[ok].reshape(m, 4)
-        w[:, 4:, 17] = lin.E[ok].reshape(m, 4)
-        wt[ok] = w
-    out = {"lam": lam, "wt": wt, "ok": ok, "tau": lin.tau}
-    out.update({k: getattr(lin, k) for k in _DIRECT})
-    return out
-
-
-def _stack(modals: Sequence[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
-    return {k: np.concatenate([m[k] for m in modals]) for k in modals[0]}
-
-
-def _contact_h2(md: dict[str, np.ndarray], omega: np.ndarray, template: LinearModel) -> np.ndarray:
-    """|H|^2 of the contact-load FRF to the front road, delay applied, (rows, 2, f) [N^2/m^2].
-
-    The pole-residue form of :func:`aeroride.core.response.frf` and the wheelbase delay of
-    :func:`aeroride.core.response.delayed_sum` (seed eq. 7), ``H_i = H_i0 + H_i1 exp(-jw tau)``,
-    in real arithmetic: per row one matrix product of the residues (with Ds and E, see
-    :func:`_modal`) and the pole responses laid out with frequency last.
-    """
-    lam, ok = md["lam"], md["ok"]
-    rows, nf = lam.shape[0], omega.size
-    x = -lam.real[:, :, None]  # 1/(jw - lambda) = (x - j y) / (x^2 + y^2)
-    y = omega[None, None, :] - lam.imag[:, :, None]
-    inv = y * y
-    inv += x * x
-    np.reciprocal(inv, out=inv)
-    p = np.empty((rows, 18, nf))
-    np.multiply(x, inv, out=p[:, :8])
-    np.multiply(y, inv, out=p[:, 8:16])
-    np.negative(p[:, 8:16], out=p[:, 8:16])
-    p[:, 16] = 1.0
-    p[:, 17] = omega
-    hh = md["wt"] @ p  # (rows, 8, f): real parts of H00, H01, H10, H11, then imaginary parts
-    if not ok.all():
-        bad = ~ok
-        sub = dataclasses.replace(template, **{k: md[k][bad] for k in _DIRECT})
-        hd = frf_direct(sub, omega / (2 * np.pi)).reshape(-1, nf, 4)
-        hh[bad] = np.concatenate([hd.real, hd.imag], axis=2).transpose(0, 2, 1)
-    e = delay_factor(omega, md["tau"])
-    c, s = e.real, e.imag
-    out = np.empty((rows, 2, nf))
-    for i in range(2):  # H_i = H_i0 + H_i1 * (c + j s)
-        r0, r1, m0, m1 = hh[:, 2 * i], hh[:, 2 * i + 1], hh[:, 4 + 2 * i], hh[:, 5 + 2 * i]
-        re = r1 * c
-        re -= m1 * s
-        re += r0
-        im = m1 * c
-        im += r1 * s
-        im += m0
-        np.multiply(re, re, out=out[:, i])
-        im *= im
-        out[:, i] += im
-    return out
-
-
-def _grid(band, npts):
-    return np.linspace(band[0], band[1], npts)
-
-
-def _evaluate_block(items: list[_Setup], road, band, rtol) -> None:
-    """Refine the frequency grid of every setup of ``items`` until its RMS converges."""
-    active = [it for it in items if it.lin is not None and not it.error]
-    npts = max((start_points(it.lin, band) for it in active), default=129)
-    fresh = None
-    while active:
-        freq = _grid(band, npts)
-        new = slice(None) if fresh is None else slice(1, None, 2)  # points not computed yet
-        f_new = freq[new]
-        speeds = np.concatenate([it.lin.speed for it in active])
-        st = _stack([it.modal for it in active])
-        rows = speeds.size
-        per_block = max(1, _BLOCK // max(f_new.size, 1))
-        h2 = np.empty((rows, 2, f_new.size))
-        omega = 2 * np.pi * f_new
-        for r0 in range(0, rows, per_block):
-            sl = slice(r0, r0 + per_block)
-            h2[sl] = _contact_h2({k: v[sl] for k, v in st.items()}, omega, active[0].lin)
-        weights = simpson_weights(_grid(band, npts))
-        r0 = 0
-        still = []
-        for it in active:
-            n = it.lin.speed.size
-            part = h2[r0 : r0 + n]
-            r0 += n
-            part = part * road.temporal_psd(f_new, it.lin.speed)[:, None, :]  # PSD [N^2/Hz]
-            if it.h2 is None:
-                full = part
-            else:
-                full = np.empty((n, 2, npts))
-                full[:, :, 0::2] = it.h2
-                full[:, :, 1::2] = part
-            var = full @ weights  # (n, 2) [N^2]
-            it.h2, it.npts = full, npts
-            if it.var is not None:
-                rms0, rms1 = np.sqrt(it.var), np.sqrt(var)
-                with np.errstate(invalid="ignore", divide="ignore"):
-                    rel = np.where(rms1 > 0, np.abs(rms1 - rms0) / np.where(rms1 > 0, rms1, 1), 0.0)
-                rel = np.where(it.valid[:, None], rel, 0.0)
-                it.change = float(rel.max())
-            it.var_prev, it.var = it.var, var
-            if it.var_prev is not None and it.change < rtol:
-                it.done, it.h2, it.modal = True, None, None
-            elif npts >= MAX_POINTS:
-                k = int(np.unravel_index(np.argmax(rel), rel.shape)[0])
-                it.error = (
-                    f"contact-load RMS not converged on {npts} frequency points: it still "
-                    f"changes by {it.change:.2%} at {it.lin.speed[k] / KPH:.1f} km/h"
-                )
-                it.h2 = None
-            else:
-                still.append(it)
-        active = still
-        fresh = True
-        npts = 2 * npts - 1
-
-
 def evaluate(
     cars: Iterable[Car | BaseException],
     circuits: Sequence[Circuit] = (),
@@ -441,7 +264,7 @@ def evaluate(
     keep_sweep: bool = True,
     block: int = 8,
 ) -> StudyResult:
-    """Evaluate cars in this process, ``block`` setups at a time through the batched FRF.
+    """Evaluate cars in this process, ``block`` setups at a time.
 
     Parameters
     ----------
@@ -454,7 +277,7 @@ def evaluate(
     band, rtol : as :func:`aeroride.core.analysis.analyze`.
     names, labels, groups : per setup, for the result (default "setup 0", ...).
     keep_sweep : keep the quasi-static curves per setup (Cz, axle rates, ride heights).
-    block : setups stacked in one FRF batch.
+    block : setups evaluated between two writes into the result arrays.
     """
     from aeroride.core.analysis import speeds_covering
 
@@ -530,29 +353,18 @@ def _result(out, circuits, speed, names, labels, groups, n_s) -> StudyResult:
 
 def _evaluate_cars(cars, circuits, road, speed, band, rtol, keep_sweep) -> list[dict]:
     """Summaries (a dict per setup) of a block of cars."""
-    items: list[_Setup] = []
-    sweeps = []
+    summaries = []
     for car in cars:
         if isinstance(car, BaseException):
-            items.append(_Setup(None, error=str(car)))
-            sweeps.append(None)
+            summaries.append({"errors": str(car), "warnings": ()})
             continue
         try:
             sw = sweep(car, speed)
         except AeroRideError as err:
-            items.append(_Setup(None, error=str(err)))
-            sweeps.append(None)
+            summaries.append({"errors": str(err), "warnings": ()})
             continue
-        lin = linearise(sw)
-        modal = _modal(lin)
-        valid = ~unstable_roots(modal["lam"]) & ~np.maximum.accumulate(sw.grounded)
-        items.append(_Setup(lin, modal=modal, valid=valid))
-        sweeps.append(sw)
-    _evaluate_block(items, road, band, rtol)
-    summaries = []
-    for it, sw in zip(items, sweeps, strict=True):
-        summary: dict = {"errors": it.error, "warnings": ()}
-        if sw is not None and keep_sweep:
+        summary: dict = {"errors": "", "warnings": ()}
+        if keep_sweep:
             summary.update(
                 cz=sw.cz,
                 czf=sw.czf,
@@ -563,23 +375,13 @@ def _evaluate_cars(cars, circuits, road, speed, band, rtol, keep_sweep) -> list[
                     [np.nan if v is None else v for v in sw.bump_stop_contact_speed]
                 ),
             )
-        if it.error or it.lin is None:
+        try:
+            resp = response(linearise(sw), road, band=band, rtol=rtol)
+        except AeroRideError as err:
+            summary["errors"] = str(err)
             summaries.append(summary)
             continue
-        resp = ResponseResult(
-            linear=it.lin,
-            modes=None,
-            road=road,
-            freq=_grid(band, it.npts),
-            h_axle=None,
-            h=None,
-            road_psd=None,
-            psd=None,
-            variance=it.var,
-            grid_change=it.change,
-            valid=it.valid,
-        )
-        warnings = list(sw.warnings)
+        warnings = [*sw.warnings, *resp.warnings]
         index = np.full((len(circuits), 3), np.nan)
         mean = np.full((len(circuits), 3), np.nan)
         for c, circ in enumerate(circuits):
@@ -589,27 +391,11 @@ def _evaluate_cars(cars, circuits, road, speed, band, rtol, keep_sweep) -> list[
                 warnings.append(str(err))
                 continue
             index[c], mean[c] = r.index[0], r.mean[0]
-        if not it.valid.all():
-            v = speed[~it.valid] / KPH
-            warnings.append(
-                "no valid contact-load RMS (unstable or on the ground) at "
-                + ", ".join(f"{x:.0f}" for x in v)
-                + " km/h"
-            )
-        share = np.sqrt(it.var) / sw.contact_load
-        risky = it.valid[:, None] & (share > LIFT_OFF_SHARE)
-        for i, ax in enumerate(AXLES):
-            if risky[:, i].any():
-                top = share[risky[:, i], i].max()
-                warnings.append(
-                    f"{ax} contact-load RMS above 1/3 of the mean load from "
-                    f"{speed[risky[:, i]][0] / KPH:.0f} km/h (up to {top:.0%})"
-                )
         summary.update(
             rms=resp.rms,
             index=index,
             mean=mean,
-            frequency_points=it.npts,
+            frequency_points=resp.freq.size,
             warnings=tuple(warnings),
         )
         summaries.append(summary)
