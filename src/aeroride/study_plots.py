@@ -14,14 +14,13 @@ per circuit and setup (Fig. 14), ``tornado`` the RHPI change of each variation p
 
 from __future__ import annotations
 
-import functools
 import sys
 
 import matplotlib as mpl
 import numpy as np
 from matplotlib.figure import Figure
 
-from aeroride.plots import SPEED_LABEL, STYLE
+from aeroride.plots import SPEED_LABEL, _styled
 
 __all__ = [
     "FIGURES",
@@ -48,15 +47,6 @@ GROUP_COLORS = (
     "#ad1457",
     "#5d4037",
 )
-
-
-def _styled(fn):
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        with mpl.rc_context(STYLE):
-            return fn(*args, **kwargs)
-
-    return wrapper
 
 
 def _figure(nrows: int, ncols: int, *, figsize, **kw):

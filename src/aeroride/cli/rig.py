@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from aeroride.cli import _common as c
-from aeroride.io.export import _clean, write_csv, write_json
+from aeroride.io.export import plain, write_csv, write_json
 
 HELP = "virtual seven-post rig: non-linear time-domain runs, rig indexes, linear vs non-linear"
 
@@ -221,7 +221,7 @@ def _indexes_dict(car, speed, idx, kinds, options) -> dict:
     for k, v in idx.values.items():
         values[k], units[k] = _eng(k, v, UNITS)
     refs = {k: _eng(k, v, UNITS)[0] for k, v in idx.references.items()}
-    return _clean(
+    return plain(
         {
             "aeroride_version": __version__,
             "car": car.name,

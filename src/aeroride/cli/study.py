@@ -12,7 +12,6 @@ from __future__ import annotations
 import base64
 import functools
 import html
-import math
 import os
 import sys
 from datetime import UTC, datetime
@@ -27,7 +26,7 @@ from aeroride.core.response import DEFAULT_BAND
 from aeroride.core.road import iso8608
 from aeroride.core.study import StudyResult, run_study
 from aeroride.io import load_car
-from aeroride.io.export import write_atomic, write_csv, write_json
+from aeroride.io.export import plain, write_atomic, write_csv, write_json
 from aeroride.io.variations import (
     SEED_STEPS,
     Setup,
@@ -330,20 +329,6 @@ def print_study(con, res: StudyResult, car) -> None:
 # Files
 
 
-def _clean(x):
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, float | np.floating):
-        return float(x) if math.isfinite(x) else None
-    return x
-
-
 def study_dict(res: StudyResult, car=None, road=None) -> dict:
     """The study as plain data in engineering units (speeds km/h, RMS N, RHPI N*km/h)."""
     rank = res.rank()
@@ -379,7 +364,7 @@ def study_dict(res: StudyResult, car=None, road=None) -> dict:
                 "rank": int(rank[s, j]),
             }
         setups.append(entry)
-    return _clean(
+    return plain(
         {
             "aeroride_version": __version__,
             "car": None if car is None else car.name,

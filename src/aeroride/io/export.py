@@ -15,14 +15,14 @@ from aeroride import __version__
 from aeroride.core.quasistatic import AXLES, KPH
 
 
-def _clean(x):
+def plain(x):
     """numpy to plain Python; NaN and inf become None (null in JSON)."""
     if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
+        return {k: plain(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
+        return [plain(v) for v in x]
     if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
+        return plain(x.tolist())
     if isinstance(x, np.bool_ | bool):
         return bool(x)
     if isinstance(x, np.integer):
@@ -43,7 +43,7 @@ def _kph(v):
 
 def sweep_dict(sw) -> dict:
     """The quasi-static sweep as a dict (issue 2's JSON keys); arrays are per speed."""
-    return _clean(
+    return plain(
         {
             "car": sw.car.name,
             "speed_kph": sw.speed_kph,
@@ -78,7 +78,7 @@ def analysis_dict(res) -> dict:
     out = sweep_dict(res.sweep)
     resp, md = res.response, res.modes
     out.update(
-        _clean(
+        plain(
             {
                 "aeroride_version": __version__,
                 "road": {
