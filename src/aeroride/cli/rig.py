@@ -497,18 +497,11 @@ def _run(args) -> int:
 
 
 def _sweep_outputs(r, car, speed, out, con, no_figures) -> None:
-    from aeroride.core.linear import linearise
-    from aeroride.core.quasistatic import sweep
-    from aeroride.core.response import frf
-    from aeroride.core.rig_indexes import sweep_response
+    from aeroride.core.rig_indexes import linear_sweep_response, sweep_response
 
     sr = sweep_response(r)
-    lin = linearise(sweep(car, [speed]))
-    h = frf(lin, sr.freq)[0].sum(axis=-1)  # in phase: both posts
-    w = 2 * np.pi * sr.freq
-    z = -(w[:, None, None] ** 2) * lin.M[0] + 1j * w[:, None, None] * lin.C[0] + lin.K[0]
-    rhs = (lin.B0[0] + 1j * w[:, None, None] * lin.B1[0]) @ np.ones(2)
-    pitch_lin = np.linalg.solve(z, rhs[..., None])[:, 1, 0]
+    lin = linear_sweep_response(car, speed, sr.freq)
+    h, pitch_lin = lin.contact, lin.pitch
     header = [
         "frequency_Hz",
         "heave_gain",
@@ -529,7 +522,7 @@ def _sweep_outputs(r, car, speed, out, con, no_figures) -> None:
             np.abs(sr.contact) * 1e-3,
             np.abs(sr.ride_height),
             np.abs(h) * 1e-3,
-            np.abs(pitch_lin) * 0.5 * car.wheelbase,
+            lin.coupling,
         ]
     )
     rows = [[f"{x:.6g}" for x in row] for row in cols]

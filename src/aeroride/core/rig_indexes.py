@@ -241,6 +241,34 @@ def sweep_response(
     )
 
 
+def linear_sweep_response(car: Car, speed: float, freq) -> SweepResponse:
+    """The linear model's response to the rig's in-phase sine sweep (both posts together).
+
+    The counterpart of :func:`sweep_response` from the linearisation at ``speed``
+    (:func:`aeroride.core.linear.linearise`): ``q = (-w^2 M + jw C + K)^-1 (B0 + jw B1) [1, 1]``
+    and the contact loads from :func:`aeroride.core.response.frf` with both inputs summed.
+    Ride heights above the posts are not formed (NaN).
+    """
+    from aeroride.core.linear import linearise
+    from aeroride.core.quasistatic import sweep
+    from aeroride.core.response import frf
+
+    freq = np.asarray(freq, dtype=float)
+    lin = linearise(sweep(car, [speed]))
+    w = 2 * np.pi * freq
+    z = -(w[:, None, None] ** 2) * lin.M[0] + 1j * w[:, None, None] * lin.C[0] + lin.K[0]
+    rhs = (lin.B0[0] + 1j * w[:, None, None] * lin.B1[0]) @ np.ones(2)
+    q = np.linalg.solve(z, rhs[..., None])[..., 0]  # (f, 4)
+    return SweepResponse(
+        freq=freq,
+        heave=q[:, 0],
+        pitch=q[:, 1],
+        contact=frf(lin, freq)[0].sum(axis=-1),
+        ride_height=np.full((freq.size, 2), np.nan + 0j),
+        wheelbase=car.wheelbase,
+    )
+
+
 def sweep_values(result: RigResult) -> dict[str, float]:
     """Heave-pitch coupling of a sweep run: RMS over the log-spaced band, peak and its frequency."""
     sr = sweep_response(result)
