@@ -1,9 +1,8 @@
-"""Setup studies: variations of car-file keys, designs, the batched evaluation and its paths.
+"""Setup studies: variations of car-file keys, designs, the evaluation and its paths.
 
 Reference values come from outside the study code: the example car file's own values with the
 arithmetic done by hand, closed forms of the aero balance (CzF = Cz - Cm, MODEL.md section 2),
-the single analysis of a car loaded from an edited TOML text (``aeroride.analyze``), and the
-core's own FRF (``aeroride.core.response.frf``) for the batched one.
+and the single analysis of a car loaded from an edited TOML text (``aeroride.analyze``).
 """
 
 from __future__ import annotations
