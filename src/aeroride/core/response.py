@@ -13,7 +13,8 @@ eigenvector matrix is ill-conditioned fall back to a direct batched solve of
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -89,6 +90,8 @@ def frf(lin: LinearModel, freq) -> np.ndarray:
 
 
 def _subset(lin: LinearModel, mask) -> LinearModel:
+    """The rows ``mask`` of a linear model's arrays (its ``sweep`` stays whole: pass the speeds
+    separately); the eigen-decomposition, if computed, is sliced rather than recomputed."""
     import dataclasses
 
     kw = {
@@ -96,7 +99,11 @@ def _subset(lin: LinearModel, mask) -> LinearModel:
         for f in dataclasses.fields(lin)
         if f.name not in ("sweep",)
     }
-    return dataclasses.replace(lin, **kw)
+    sub = dataclasses.replace(lin, **kw)
+    if "eig" in lin.__dict__:
+        lam, vec = lin.eig
+        sub.__dict__["eig"] = (lam[mask], vec[mask])
+    return sub
 
 
 def delay_factor(omega, tau) -> np.ndarray:
@@ -146,20 +153,47 @@ def well_conditioned(vec: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ResponseResult:
-    """Contact-load response on a converged frequency grid. Axis order: speed, frequency, axle."""
+    """Contact-load response at each speed. Axis order: speed, frequency, axle.
+
+    The variance of each speed is integrated on the uniform grid that speed's group converged on
+    (``frequency_points``). The spectra (``h_axle``, ``h``, ``road_psd``, ``psd``) are evaluated
+    on first use, on ``freq``: the finest of those grids, so at least as fine as any speed's.
+    """
 
     linear: LinearModel
     modes: ModesResult
     road: object  # Road or MeasuredRoad
-    freq: np.ndarray  # [Hz] (f,) uniform grid over the band
-    h_axle: np.ndarray = field(repr=False)  # [N/m] (n, f, 2 out, 2 in) FRF per road input
-    h: np.ndarray = field(repr=False)  # [N/m] (n, f, 2) FRF to the front road, delay applied
-    road_psd: np.ndarray = field(repr=False)  # [m^2/Hz] (n, f)
-    psd: np.ndarray = field(repr=False)  # [N^2/Hz] (n, f, 2) contact-load PSD ("inertance")
+    band: tuple[float, float]  # [Hz]
+    frequency_points: np.ndarray  # (n,) points of the converged grid of each speed
     variance: np.ndarray  # [N^2] (n, 2)
-    grid_change: float  # relative change of the RMS at the last grid doubling
+    grid_change: float  # largest relative change of the RMS at the last grid doubling
     valid: np.ndarray  # bool (n,) stable and off the ground: the RMS means something
     warnings: tuple[str, ...] = ()
+
+    @cached_property
+    def freq(self) -> np.ndarray:
+        """[Hz] (f,) uniform grid over the band, the finest that any speed converged on."""
+        return np.linspace(*self.band, int(self.frequency_points.max()))
+
+    @cached_property
+    def h_axle(self) -> np.ndarray:
+        """[N/m] (n, f, 2 out, 2 in) FRF per road input."""
+        return frf(self.linear, self.freq)
+
+    @cached_property
+    def h(self) -> np.ndarray:
+        """[N/m] (n, f, 2) FRF to the front road, the wheelbase delay applied."""
+        return delayed_sum(self.h_axle, self.freq, self.linear.tau)
+
+    @cached_property
+    def road_psd(self) -> np.ndarray:
+        """[m^2/Hz] (n, f) temporal road PSD."""
+        return self.road.temporal_psd(self.freq, self.speed)
+
+    @cached_property
+    def psd(self) -> np.ndarray:
+        """[N^2/Hz] (n, f, 2) contact-load PSD ("inertance" in the seed)."""
+        return (self.h.real**2 + self.h.imag**2) * self.road_psd[:, :, None]
 
     @property
     def speed(self) -> np.ndarray:
@@ -195,11 +229,10 @@ class ResponseResult:
         return pd.DataFrame(cols)
 
 
-def _psd(lin, road, freq, h_axle):
-    """FRF with the delay (n, f, 2) and contact-load PSD (n, f, 2) at the grid ``freq``."""
+def _psd(lin, speed, road, freq, h_axle):
+    """Contact-load PSD (n, f, 2) at the grid ``freq``."""
     h = delayed_sum(h_axle, freq, lin.tau)
-    g = road.temporal_psd(freq, lin.speed)
-    return h, g, (h.real**2 + h.imag**2) * g[:, :, None]
+    return (h.real**2 + h.imag**2) * road.temporal_psd(freq, speed)[:, :, None]
 
 
 def _interleave(coarse, mid):
@@ -211,48 +244,44 @@ def _interleave(coarse, mid):
     return out
 
 
-def start_points(lin: LinearModel, band: tuple[float, float], floor: int = 129) -> int:
-    """Points of the first uniform grid over ``band`` (2**k + 1), from the physics.
+def start_points(lin: LinearModel, band: tuple[float, float], floor: int = 129) -> np.ndarray:
+    """Points of the first uniform grid over ``band`` for each speed (2**k + 1), from the physics.
 
-    Four points per period of the wheelbase-delay ripple ``exp(-j*w*tau)`` (period 1/tau in Hz,
-    longest at the lowest speed) and two across the half-power bandwidth ``|Re(lambda)|/pi`` of
-    the sharpest oscillatory mode in the band, so that the doubling check compares grids that
-    already resolve the integrand (and cannot be fooled by aliasing).
+    Four points per period of the wheelbase-delay ripple ``exp(-j*w*tau)`` (period 1/tau in Hz)
+    and two across the half-power bandwidth ``|Re(lambda)|/pi`` of the sharpest oscillatory mode
+    in the band, so that the doubling check compares grids that already resolve the integrand
+    (and cannot be fooled by aliasing). Low speeds, with their long delay, need the finest grids.
     """
     f_lo, f_hi = band
-    df = np.inf
-    tau = lin.tau[np.isfinite(lin.tau)]
-    if tau.size:
-        df = min(df, 1.0 / (4.0 * tau.max()))
+    with np.errstate(divide="ignore"):
+        df = np.where(np.isfinite(lin.tau), 1.0 / (4.0 * lin.tau), np.inf)
     lam = lin.eig[0]
     fd = lam.imag / (2 * np.pi)
     sharp = (lam.real < 0) & (fd >= f_lo) & (fd <= f_hi)
-    if sharp.any():
-        df = min(df, float(np.min(-lam.real[sharp])) / (2 * np.pi))
-    n = floor if not np.isfinite(df) else max(floor, int(np.ceil((f_hi - f_lo) / df)) + 1)
-    return int(2 ** int(np.ceil(np.log2(n - 1))) + 1)
+    width = np.where(sharp, -lam.real, np.inf).min(axis=1) / (2 * np.pi)
+    df = np.minimum(df, width)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        n = np.where(np.isfinite(df), np.ceil((f_hi - f_lo) / df) + 1, floor)
+    n = np.maximum(n, floor)
+    return (2 ** np.ceil(np.log2(n - 1))).astype(int) + 1
 
 
-def _converged_psd(lin, road, band, rtol, valid, first_points, max_points):
-    """The grid-doubling loop on the rows of ``lin`` (speeds, or setups x speeds)."""
+def _converged_variance(lin, speed, road, band, rtol, valid, n0, max_points):
+    """The grid-doubling loop on the rows of ``lin``: (variance (n, 2), points, change)."""
     f_lo, f_hi = band
-    n0 = start_points(lin, band) if first_points is None else first_points
     # the first check compares the first grid with its doubling: both come from one evaluation
     # on the doubled grid (the first grid is its even points)
     freq = np.linspace(f_lo, f_hi, 2 * n0 - 1)
-    h_axle = frf(lin, freq)
-    h, g, psd = _psd(lin, road, freq, h_axle)
+    psd = _psd(lin, speed, road, freq, frf(lin, freq))
     var = psd[:, ::2].transpose(0, 2, 1) @ simpson_weights(freq[::2])
     first = True
     while True:
         if not first:
             # double the grid: the FRF and PSD are computed at the new midpoints only
             mid = 0.5 * (freq[:-1] + freq[1:])
-            h_axle_mid = frf(lin, mid)
-            h_mid, g_mid, psd_mid = _psd(lin, road, mid, h_axle_mid)
+            psd_mid = _psd(lin, speed, road, mid, frf(lin, mid))
             freq = np.linspace(f_lo, f_hi, 2 * freq.size - 1)
-            h_axle, h = _interleave(h_axle, h_axle_mid), _interleave(h, h_mid)
-            g, psd = _interleave(g, g_mid), _interleave(psd, psd_mid)
+            psd = _interleave(psd, psd_mid)
         first = False
         prev, var = var, psd.transpose(0, 2, 1) @ simpson_weights(freq)
         rms0, rms1 = np.sqrt(prev), np.sqrt(var)
@@ -261,12 +290,12 @@ def _converged_psd(lin, road, band, rtol, valid, first_points, max_points):
         rel = np.where(valid[:, None], rel, 0.0)
         change = float(rel.max())
         if change < rtol:
-            return freq, h_axle, h, g, psd, var, change
+            return var, freq.size, change
         if freq.size >= max_points:
             k = int(np.unravel_index(np.argmax(rel), rel.shape)[0])
             raise ConvergenceError(
                 f"contact-load RMS not converged on {freq.size} frequency points: it still "
-                f"changes by {change:.2%} at {lin.speed[k] / KPH:.1f} km/h"
+                f"changes by {change:.2%} at {speed[k] / KPH:.1f} km/h"
             )
 
 
@@ -319,18 +348,17 @@ def response(
     _check_band(band)
     md = modes(lin)
     valid = ~md.unstable & ~np.maximum.accumulate(lin.sweep.grounded)
-    freq, h_axle, h, g, psd, var, change = _converged_psd(
-        lin, road, band, rtol, valid, first_points, max_points
-    )
+    speed = lin.speed
+    # one grid for all speeds (vectorised over them): the finest any speed needs to start with
+    n0 = int(start_points(lin, band).max()) if first_points is None else first_points
+    var, npts, change = _converged_variance(lin, speed, road, band, rtol, valid, n0, max_points)
+    points = np.full(speed.size, npts)
     return ResponseResult(
         linear=lin,
         modes=md,
         road=road,
-        freq=freq,
-        h_axle=h_axle,
-        h=h,
-        road_psd=g,
-        psd=psd,
+        band=tuple(map(float, band)),
+        frequency_points=points,
         variance=var,
         grid_change=change,
         valid=valid,
