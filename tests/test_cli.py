@@ -347,7 +347,7 @@ def _random_profile(tmp_path: Path, unit: str, scale: float) -> Path:
 
 
 def test_read_profile_converts_the_units(tmp_path):
-    from aeroride.cli.analyze import read_profile
+    from aeroride.io.tables import read_profile
 
     x_m, z_m = read_profile(_random_profile(tmp_path, "m", 1.0))
     x_mm, z_mm = read_profile(_random_profile(tmp_path, "mm", 1e3))

@@ -2,12 +2,8 @@
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import math
-import re
-from pathlib import Path
 
 import numpy as np
 
@@ -17,13 +13,9 @@ from aeroride.core.response import DEFAULT_BAND, LIFT_OFF_SHARE
 from aeroride.core.rhpi import WindowError, rhpi
 from aeroride.core.road import iso8608, profile_psd
 from aeroride.io.export import analysis_dict, write_json
-from aeroride.io.units import CarFileError, parse_unit, ureg
+from aeroride.io.tables import RoadProfileError, read_profile
 
 HELP = "contact-load RMS on a rough road and the Road Holding Performance Index per circuit"
-
-
-class RoadProfileError(c.CliError):
-    """A road-profile CSV cannot be read."""
 
 
 def add_parser(subparsers) -> None:
@@ -68,89 +60,6 @@ def add_parser(subparsers) -> None:
 
 # --------------------------------------------------------------------------------------------
 # Road input
-
-_HEADER = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_ ]*?)\s*(?:\[([^\]]*)\])?\s*$")
-_DISTANCE_NAMES = ("distance", "x", "s", "station", "position")
-_ELEVATION_NAMES = ("elevation", "z", "height", "h", "profile")
-
-
-def _length_factor(path: Path, column: str, unit_text: str | None) -> float:
-    if unit_text is None or not unit_text.strip():
-        return 1.0
-    try:
-        unit = parse_unit(unit_text, path, column)
-    except CarFileError as e:
-        raise RoadProfileError(str(e)) from None
-    if unit.dimensionality != ureg.parse_units("m").dimensionality:
-        raise RoadProfileError(f"{path}: {column}: [{unit_text}] is not a length unit")
-    return float(ureg.Quantity(1.0, unit).to("m").magnitude)
-
-
-def read_profile(path) -> tuple[np.ndarray, np.ndarray]:
-    """Distance and elevation [m] from a profile CSV (a header row, then numbers)."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as e:
-        why = getattr(e, "strerror", None) or str(e)
-        raise RoadProfileError(f"{path}: cannot read the road profile: {why}") from None
-    header = None
-    rows: list[tuple[int, list[str]]] = []
-    reader = csv.reader(io.StringIO(text))
-    try:
-        for cells in reader:
-            if not cells or all(not x.strip() for x in cells) or cells[0].lstrip()[:1] == "#":
-                continue
-            if header is None:
-                header = cells
-            else:
-                rows.append((reader.line_num, cells))
-    except csv.Error as e:
-        raise RoadProfileError(f"{path}: line {reader.line_num}: {e}") from None
-    if header is None:
-        raise RoadProfileError(f"{path}: empty road profile (expected a header row and data)")
-    names, units = [], []
-    for cell in header:
-        m = _HEADER.match(cell)
-        if m is None:
-            raise RoadProfileError(
-                f'{path}: cannot read the column header "{cell}" '
-                '(expected like "distance [m]" or "elevation [mm]")'
-            )
-        names.append(m[1].strip().lower())
-        units.append(m[2])
-
-    def find(candidates, fallback):
-        for i, n in enumerate(names):
-            if n in candidates:
-                return i
-        return fallback if len(names) == 2 else None
-
-    ix, iz = find(_DISTANCE_NAMES, 0), find(_ELEVATION_NAMES, 1)
-    if ix is None or iz is None or ix == iz:
-        raise RoadProfileError(
-            f"{path}: expected columns 'distance' and 'elevation', got {', '.join(header)}"
-        )
-    fx = _length_factor(path, header[ix].strip(), units[ix])
-    fz = _length_factor(path, header[iz].strip(), units[iz])
-    x, z = np.empty(len(rows)), np.empty(len(rows))
-    for k, (line, cells) in enumerate(rows):
-        if len(cells) <= max(ix, iz):
-            raise RoadProfileError(
-                f"{path}: line {line}: {len(cells)} cells, expected {len(header)}"
-            )
-        for arr, i, f in ((x, ix, fx), (z, iz, fz)):
-            cell = cells[i].strip()
-            try:
-                v = float(cell)
-            except ValueError:
-                raise RoadProfileError(
-                    f'{path}: line {line}, column {names[i]!r}: not a number: "{cell}"'
-                ) from None
-            if not math.isfinite(v):
-                raise RoadProfileError(f'{path}: line {line}: not a finite number: "{cell}"')
-            arr[k] = v * f
-    return x, z
 
 
 def road_from_args(args):

@@ -46,8 +46,9 @@ def add_parser(subparsers) -> None:
     p.add_argument(
         "--profile",
         metavar="CSV",
-        help="measured road profile for the road run: CSV with columns distance_m, elevation_m "
-        "(header row), replacing the ISO road",
+        help="measured road profile for the road run, replacing the ISO road: CSV with a header "
+        'row, columns distance and elevation with units ("distance [m]", "elevation_mm"), '
+        "as aeroride analyze --road-profile reads",
     )
     p.add_argument(
         "--sweep-range", default="0.5:30", help='sweep band "LO:HI" [Hz], default 0.5:30'
@@ -161,24 +162,12 @@ def load_weights(path: str | None) -> tuple[dict, dict]:
 
 
 def _profile(path: str):
-    import csv
+    from aeroride.io.tables import read_profile
 
-    try:
-        with open(path, newline="") as f:
-            rows = list(csv.reader(f))
-    except OSError as e:
-        raise c.CliError(f"cannot read the profile {path}: {e.strerror or e}") from None
-    if len(rows) < 17:
+    x, z = read_profile(path)
+    if x.size < 16:
         raise c.CliError(f"{path}: a profile needs a header and at least 16 rows")
-    header = [h.strip() for h in rows[0]]
-    try:
-        i, j = header.index("distance_m"), header.index("elevation_m")
-        data = np.array([[float(r[i]), float(r[j])] for r in rows[1:] if r])
-    except ValueError:
-        raise c.CliError(
-            f"{path}: expected columns distance_m and elevation_m with numbers"
-        ) from None
-    return data[:, 0], data[:, 1]
+    return x, z
 
 
 # --------------------------------------------------------------------------------------------

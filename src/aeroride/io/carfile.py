@@ -11,7 +11,6 @@ from __future__ import annotations
 import copy
 import csv
 import difflib
-import io
 import math
 import re
 import tomllib
@@ -23,6 +22,7 @@ import numpy as np
 
 from aeroride.core.aeromap import AeromapFit, fit_polynomial2
 from aeroride.core.car import GRAVITY, Aero, Axle, BumpStop, Car, Polynomial2, SpringElement
+from aeroride.io.tables import read_rows
 from aeroride.io.units import DIMENSIONS, CarFileError, number, parse_unit, quantity, ureg
 
 __all__ = ["CarFileError", "car_from_dict", "example_car_path", "load_car", "loads_car"]
@@ -526,19 +526,10 @@ def _aeromap_fits(t: _Table, href_f: float, href_r: float) -> dict[str, AeromapF
     except (OSError, UnicodeDecodeError) as err:
         raise fail(f"cannot read the file: {err}") from None
 
-    reader = csv.reader(io.StringIO(text))
-    header: list[str] | None = None
-    rows: list[tuple[int, list[str]]] = []
     try:
-        for cells in reader:
-            if not cells or all(not c.strip() for c in cells) or cells[0].lstrip().startswith("#"):
-                continue
-            if header is None:
-                header = cells
-            else:
-                rows.append((reader.line_num, cells))
+        header, rows = read_rows(text)
     except csv.Error as err:
-        raise fail(f"line {reader.line_num}: {err}") from None
+        raise fail(str(err)) from None
     if header is None:
         raise fail(
             "no header row (expected columns front_ride_height [mm], rear_ride_height "
