@@ -406,8 +406,31 @@ def _evaluate_cars(cars, circuits, road, speed, band, rtol, keep_sweep) -> list[
 # Many setups: chunks, worker processes, Dask
 
 
+_ONE_BLAS_THREAD = []
+
+
+def _one_blas_thread() -> None:
+    """Limit the BLAS of a worker process to one thread (once per process).
+
+    Each worker already has a core of its own; numpy's OpenBLAS would otherwise start a thread
+    per core in every worker and oversubscribe the machine. threadpoolctl does it at run time,
+    whatever the start method of the pool.
+    """
+    if _ONE_BLAS_THREAD:
+        return
+    from threadpoolctl import threadpool_limits
+
+    _ONE_BLAS_THREAD.append(threadpool_limits(limits=1, user_api="blas"))
+
+
+def _worker_task(*args):
+    """:func:`_chunk_task` in a worker process or on a Dask worker: one BLAS thread."""
+    _one_blas_thread()
+    return _chunk_task(*args)
+
+
 def _chunk_task(setups, make_car, circuits, road, speed, band, rtol, keep_sweep, block):
-    """Build and evaluate one chunk of setups (runs in a worker)."""
+    """Build and evaluate one chunk of setups."""
     cars = []
     for s in setups:
         try:
@@ -527,7 +550,7 @@ def _run_pool(workers: int, chunks, args, finished) -> None:
         pending = {}
         todo = iter(chunks)
         for start, chunk in itertools.islice(todo, 2 * workers):
-            pending[pool.submit(_chunk_task, chunk, *args)] = start
+            pending[pool.submit(_worker_task, chunk, *args)] = start
         while pending:
             ready, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in ready:
@@ -535,7 +558,7 @@ def _run_pool(workers: int, chunks, args, finished) -> None:
                 finished(start, fut.result())
                 nxt = next(todo, None)
                 if nxt is not None:
-                    pending[pool.submit(_chunk_task, nxt[1], *args)] = nxt[0]
+                    pending[pool.submit(_worker_task, nxt[1], *args)] = nxt[0]
 
 
 def _threads_started() -> bool:
@@ -563,7 +586,7 @@ def _run_dask(scheduler, chunks, args, finished) -> None:
         starts = {}
         futures = []
         for start, chunk in chunks:
-            fut = client.submit(_chunk_task, chunk, *shared, pure=False)
+            fut = client.submit(_worker_task, chunk, *shared, pure=False)
             starts[fut.key] = start
             futures.append(fut)
         for fut in as_completed(futures):
