@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 import aeroride as ar
+from aeroride.core import equivalent
 from aeroride.core.analysis import analyze
 from aeroride.core.equivalent import clipped_gaussian_std
 from aeroride.core.model import suspension_travel
@@ -469,7 +470,21 @@ def main(argv: list[str] | None = None) -> int:
         "--ablation", action="store_true", help="only the runs without bump stops / aero loads"
     )
     ap.add_argument("--figure", type=Path, default=FIGURE)
+    ap.add_argument(
+        "--damper-closure",
+        choices=equivalent.DAMPER_CLOSURES,
+        help=f"velocity density of the damper linearisation (default {equivalent.DAMPER_CLOSURE})",
+    )
+    ap.add_argument(
+        "--spring-closure",
+        choices=equivalent.SPRING_CLOSURES,
+        help=f"travel density of the spring linearisation (default {equivalent.SPRING_CLOSURE})",
+    )
     args = ap.parse_args(argv)
+    if args.damper_closure:
+        equivalent.DAMPER_CLOSURE = args.damper_closure
+    if args.spring_closure:
+        equivalent.SPRING_CLOSURE = args.spring_closure
     the_cars = cars(args.car)
     if args.ablation:
         print(ablation(the_cars, cache=args.cache), end="\n\n")

@@ -483,7 +483,9 @@ def _element_curve(element: SpringElement, loop_mid: bool) -> PiecewisePolynomia
     return element_curve(element, loop_mid=loop_mid)
 
 
-def axle_equivalent(axle: Axle, mu, sigma, *, loop_mid: bool = False) -> GaussianLinearisation:
+def axle_equivalent(
+    axle: Axle, mu, sigma, *, loop_mid: bool = False, closure: str | None = None
+) -> GaussianLinearisation:
     """Equivalent wheel rate and mean force increment of an axle's springs and bump stops.
 
     Parameters
@@ -507,7 +509,16 @@ def axle_equivalent(axle: Axle, mu, sigma, *, loop_mid: bool = False) -> Gaussia
         g = _element_curve(element, loop_mid)._gaussian(mu, sigma)
         mean = mean + g.mean
         rate = rate + g.rate
-    return GaussianLinearisation(mean, rate)
+    closure = SPRING_CLOSURE if closure is None else closure
+    if closure == "gaussian" or all(e.bump_stop is None for e in axle.springs):
+        return GaussianLinearisation(mean, rate)
+    curves = [_element_curve(e, loop_mid) for e in axle.springs]
+
+    def force(s):
+        return sum(c.value(s) for c in curves)
+
+    out = potential_closure(force, mu, sigma, guess=GaussianLinearisation(mean, rate))
+    return GaussianLinearisation(out.mean, np.where(sigma > 0, out.rate, rate))
 
 
 @lru_cache(maxsize=256)
@@ -516,7 +527,21 @@ def _wheel_damper(element: SpringElement):
     return element.damper_curve.at_wheel(element.motion_ratio)
 
 
-def axle_damper_equivalent(axle: Axle, sigma_v) -> GaussianLinearisation:
+@lru_cache(maxsize=64)
+def _axle_damper_curve(springs: tuple) -> PiecewisePolynomial:
+    """The axle's dampers at the wheel as one curve (the sum over its elements)."""
+    curves = [(e.count, _wheel_damper(e).curve()) for e in springs]
+    breaks = np.unique(np.concatenate([c.breaks for _, c in curves]))
+    x = np.concatenate([breaks, [breaks[-1] + 1.0]]) if breaks.size == 1 else breaks
+    y = sum(n * c.value(x) for n, c in curves)
+    below = sum(n * c.coefficients[0, 1] for n, c in curves)
+    above = sum(n * c.coefficients[-1, 1] for n, c in curves)
+    return PiecewisePolynomial.linear(x, y, float(below), float(above))
+
+
+def axle_damper_equivalent(
+    axle: Axle, sigma_v, closure: str | None = None
+) -> GaussianLinearisation:
     """Equivalent wheel damping and mean (jacking) force of an axle's dampers.
 
     Parameters
@@ -524,14 +549,24 @@ def axle_damper_equivalent(axle: Axle, sigma_v) -> GaussianLinearisation:
     axle : Axle
     sigma_v : array
         Standard deviation of the wheel travel velocity [m/s] (zero mean).
+    closure : {"gaussian", "drag", "envelope"}, optional
+        The velocity density (default :data:`DAMPER_CLOSURE`): ``"gaussian"``, ``E[dF/dv]``
+        and ``E[F]`` over ``N(0, sigma_v^2)``; ``"drag"`` or ``"envelope"``, the energy-balance
+        rate ``E[F V]/E[V^2]`` and ``E[F]`` over the non-Gaussian stationary density of
+        :func:`velocity_closure`, with the RMS ``sigma_v`` (the same for a linear damper).
 
     Returns
     -------
     GaussianLinearisation
-        ``rate`` [N*s/m] E[dF/dv] at the wheel, ``mean`` [N] E[F] at the wheel, summed over the
-        axle's elements (each damper seen at the wheel through its motion ratio).
+        ``rate`` [N*s/m] at the wheel, ``mean`` [N] E[F] at the wheel, summed over the axle's
+        elements (each damper seen at the wheel through its motion ratio).
     """
     _, sv = _as_mu_sigma(0.0, sigma_v)
+    closure = DAMPER_CLOSURE if closure is None else closure
+    if closure not in DAMPER_CLOSURES:
+        raise InputError(f"damper closure must be one of {DAMPER_CLOSURES}, got {closure!r}")
+    if closure != "gaussian" and not axle.linear_dampers:
+        return velocity_closure(_axle_damper_curve(axle.springs), closure)(sv)
     mean = np.zeros_like(sv)
     rate = np.zeros_like(sv)
     for element in axle.springs:
@@ -839,3 +874,251 @@ def aero_expectation(aero, mean, cov, order: int = 5):
     values = np.stack([czf, czr, dczf[0], dczf[1], dczr[0], dczr[1]], axis=-1)
     e = np.einsum("nkv,k->nv", np.reshape(values, (n, k, 6)), w)
     return e[:, :2], e[:, 2:].reshape(n, 2, 2)
+
+
+# ---------------------------------------------------------------------------------------------
+# Non-Gaussian closures of a damper: the energy-balance rate under a stationary velocity density
+
+DAMPER_CLOSURES = ("gaussian", "maxwell", "drag", "envelope")
+# how the analysis linearises a non-linear damper (docs/dampers-and-equivalent-linearisation.md,
+# 3.1): "gaussian" E[dF/dv] over a Gaussian velocity; the energy-balance rate E[F V]/E[V^2] over
+# the stationary velocity density of "maxwell", the damper in series with a spring driven at a
+# white-noise velocity (the road's, ISO 8608 waviness 2), "drag", a mass driven by white-noise
+# force against the damper alone, or "envelope", the energy envelope (stochastic averaging) of
+# a lightly damped mode
+DAMPER_CLOSURE = "gaussian"
+_TABLE_POINTS = 161  # temperatures of a closure table
+_VELOCITY_POINTS = 2001  # velocity (or amplitude) nodes per temperature
+_SPAN = 14.0  # [-] the velocity grid's half-width in units of sqrt(D / c_low)
+
+
+@dataclass(frozen=True)
+class VelocityClosure:
+    """Equivalent rate and mean force of a damper curve against its velocity RMS, tabulated.
+
+    ``rate`` is the energy-balance rate ``E[F(V) V] / E[V^2]`` and ``mean`` the mean force
+    ``E[F(V)]`` over the closure's stationary zero-mean velocity density with ``E[V^2] =
+    sigma^2``, on a log grid of ``sigma``; beyond the grid (a curve that is homogeneous there:
+    linear sides below the first knee and beyond the last) the rate is held and the mean force
+    scales with ``sigma``. Built by :func:`velocity_closure`.
+    """
+
+    log_sigma: np.ndarray  # [ln(m/s)] increasing
+    rate: np.ndarray  # [N*s/m]
+    mean_per_sigma: np.ndarray  # [N*s/m] E[F] / sigma
+    kurtosis: np.ndarray  # [-] excess kurtosis of the velocity density
+
+    def __call__(self, sigma_v) -> GaussianLinearisation:
+        sv = np.asarray(sigma_v, dtype=float)
+        x = np.log(np.maximum(sv, 1e-300))
+        rate = np.interp(x, self.log_sigma, self.rate)
+        mean = np.interp(x, self.log_sigma, self.mean_per_sigma) * sv
+        return GaussianLinearisation(np.where(sv > 0, mean, 0.0), rate)
+
+
+def _log_weights(expo: np.ndarray) -> np.ndarray:
+    w = np.exp(expo - expo.max(axis=-1, keepdims=True))
+    return w / w.sum(axis=-1, keepdims=True)
+
+
+def _drag_moments(force, v: np.ndarray, temperature: np.ndarray):
+    """Moments of ``p(v) ~ exp(-(G(v) - lam*v)/D)``, ``G = int_0^v F``, with lam such that the
+    mean velocity is zero (Newton on lam: ``d E[V]/d lam = Var(V)/D``); v (k, n), D (k,)."""
+    f = force(v)
+    g = np.concatenate(
+        [np.zeros((v.shape[0], 1)), np.cumsum(0.5 * (f[:, 1:] + f[:, :-1]) * np.diff(v), axis=1)],
+        axis=1,
+    )
+    g = g - g[:, v.shape[1] // 2 : v.shape[1] // 2 + 1]  # v = 0 at the centre node
+    lam = np.zeros(v.shape[0])
+    d = temperature[:, None]
+    for _ in range(40):
+        w = _log_weights(-(g - lam[:, None] * v) / d)
+        m1 = np.sum(w * v, axis=1)
+        var = np.sum(w * v * v, axis=1) - m1 * m1
+        step = m1 * temperature / var
+        lam = lam - step
+        if np.all(np.abs(m1) <= 1e-10 * np.sqrt(var)):
+            break
+    w = _log_weights(-(g - lam[:, None] * v) / d)
+    return w, f
+
+
+def _maxwell_weights(curve: PiecewisePolynomial, f: np.ndarray, temperature, c_lo: float):
+    """Velocities ``V(F)`` (the inverse curve) at the force nodes ``f`` (k, n) and the weights
+    of ``p(F) ~ exp(-int_0^F V df / D)``; the ends continue with slopes of at least c_lo."""
+    b = np.asarray(curve.breaks)
+    fb = curve.value(b)
+    lo = max(float(curve.coefficients[0, 1]), c_lo)
+    hi = max(float(curve.coefficients[-1, 1]), c_lo)
+    big = float(np.abs(f).max()) + float(np.abs(fb).max())
+    pb = np.concatenate([[fb[0] - big], fb, [fb[-1] + big]])
+    vb = np.concatenate([[b[0] - big / lo], b, [b[-1] + big / hi]])
+    v = np.interp(f, pb, vb)
+    u = np.concatenate(
+        [np.zeros((f.shape[0], 1)), np.cumsum(0.5 * (v[:, 1:] + v[:, :-1]) * np.diff(f), axis=1)],
+        axis=1,
+    )
+    centre = f.shape[1] // 2  # F = 0 at the centre node
+    return v, _log_weights(-(u - u[:, centre : centre + 1]) / temperature[:, None])
+
+
+def _envelope_moments(force, u: np.ndarray, temperature: np.ndarray):
+    """Per-amplitude weights of ``p(u) ~ u exp(-Phi(u)/D)`` with ``Phi(u) = int_0^u 2 P(a)/a da``,
+    ``P(a) = E[F(a sin t) a sin t]`` over a uniform phase (the power at amplitude a), and the
+    conditional arcsine moments E[F], E[F v], E[v^2], E[v^4] at each amplitude."""
+    k = 64  # Gauss-Chebyshev nodes of the arcsine law: E[h(a sin t)] = mean of h(a cos(...))
+    s = np.cos((2.0 * np.arange(1, k + 1) - 1.0) * np.pi / (2 * k))
+    vel = u[..., None] * s
+    f = force(vel)
+    power = np.mean(f * vel, axis=-1)
+    mean_f = np.mean(f, axis=-1)
+    integrand = 2.0 * power / u
+    phi = np.concatenate(
+        [
+            0.5 * integrand[:, :1] * u[:, :1],
+            0.5 * (integrand[:, 1:] + integrand[:, :-1]) * np.diff(u),
+        ],
+        axis=1,
+    ).cumsum(axis=1)
+    du = np.gradient(u, axis=1)
+    w = _log_weights(np.log(u * du) - phi / temperature[:, None])
+    return w, power, mean_f
+
+
+@lru_cache(maxsize=64)
+def velocity_closure(curve: PiecewisePolynomial, closure: str = "drag") -> VelocityClosure:
+    """The damper closure table of a force-velocity curve (:class:`VelocityClosure`).
+
+    Parameters
+    ----------
+    curve : PiecewisePolynomial
+        Damper force against velocity [N] (through the origin, non-decreasing; e.g. an axle's
+        dampers at the wheel).
+    closure : {"maxwell", "drag", "envelope"}
+        ``"maxwell"``: the damper in series with a spring K (a Maxwell element), driven at a
+        white-noise velocity u: the damper force obeys ``dF/dt = K (u - V(F))``, V the inverse
+        curve, whose stationary density is exactly ``p(F) ~ exp(-int_0^F V(f) df / D)``
+        (Fokker-Planck, zero flux), so ``p(v) ~ F'(v) exp(-int_0^v s F'(s) ds / D)``; its mean
+        velocity is zero by itself and ``E[F V] = D``. It is the quarter car's wheel-hop limit
+        with a massless wheel: the tyre and the spring in series with the damper, driven by
+        the road's velocity, which ISO 8608 (waviness 2) makes white.
+        ``"drag"``: the stationary density of ``m dV/dt = -F(V) + lam + white noise``, exact
+        from the Fokker-Planck equation, ``p(v) ~ exp(-(G(v) - lam*v)/D)`` with ``G`` the
+        integral of F and ``lam`` the mean force that holds the mean velocity at zero (the
+        spring's reaction to the damper's jacking); the limit of a heavily damped mode.
+        ``"envelope"``: stochastic averaging of a lightly damped mode (Roberts & Spanos,
+        ch. 7): the amplitude density ``p(u) ~ u exp(-int_0^u c(a) a da / D)`` with the
+        describing-function damping ``c(a) = 2 P(a)/a^2`` and, given the amplitude, an
+        arcsine velocity. Both give ``E[F V] = D`` and reduce to the Gaussian for a linear
+        curve, whose energy-balance rate is ``E[dF/dv]`` (Stein's lemma).
+    """
+    if closure not in ("maxwell", "drag", "envelope"):
+        raise InputError(f"damper closure must be 'maxwell', 'drag' or 'envelope', got {closure!r}")
+    b = np.abs(curve.breaks)
+    scales = b[b > 0] if np.any(b > 0) else np.array([1.0])
+    slopes = curve.coefficients[:, 1]
+    c_hi = float(slopes.max())
+    if not c_hi > 0.0:
+        raise InputError("damper closure: the curve needs a positive rate")
+    c_lo = max(float(slopes.min()), 0.02 * c_hi)
+    sig = np.geomspace(1e-3 * scales.min(), 1e3 * scales.max(), _TABLE_POINTS)
+    temperature = sig**2 * np.sqrt(c_lo * c_hi)
+    spread = np.sqrt(temperature / c_lo)[:, None]
+    if closure == "maxwell":
+        f = np.sqrt(temperature * c_hi)[:, None] * np.linspace(-_SPAN, _SPAN, _VELOCITY_POINTS)
+        v, w = _maxwell_weights(curve, f, temperature, c_lo)
+        m2 = np.sum(w * v * v, axis=1)
+        e_fv, e_f, m4 = np.sum(w * f * v, axis=1), np.sum(w * f, axis=1), np.sum(w * v**4, axis=1)
+    elif closure == "drag":
+        v = spread * np.linspace(-_SPAN, _SPAN, _VELOCITY_POINTS)
+        w, f = _drag_moments(curve.value, v, temperature)
+        m2 = np.sum(w * v * v, axis=1)
+        e_fv, e_f, m4 = np.sum(w * f * v, axis=1), np.sum(w * f, axis=1), np.sum(w * v**4, axis=1)
+    else:
+        u = spread * np.linspace(_SPAN / _VELOCITY_POINTS, _SPAN, _VELOCITY_POINTS)
+        w, power, mean_f = _envelope_moments(curve.value, u, temperature)
+        m2 = 0.5 * np.sum(w * u * u, axis=1)
+        e_fv, e_f = np.sum(w * power, axis=1), np.sum(w * mean_f, axis=1)
+        m4 = 0.375 * np.sum(w * u**4, axis=1)
+    s = np.sqrt(m2)
+    order = np.argsort(s)
+    return VelocityClosure(
+        np.log(s[order]), (e_fv / m2)[order], (e_f / s)[order], (m4 / m2**2 - 3.0)[order]
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# The spring closure on the stationary (potential) density of the travel
+
+SPRING_CLOSURES = ("gaussian", "potential")
+# how the analysis linearises springs and bump stops: "gaussian", E[dF/ds] over N(mu, sigma^2);
+# "potential", the energy-balance rate over p(s) ~ exp(-U(s)/T) (docs/dampers-..., 3.2)
+SPRING_CLOSURE = "gaussian"
+_SPRING_NODES = np.linspace(-9.0, 9.0, 361)  # [sigma] travel nodes about the mean
+
+
+def potential_closure(force, mu, sigma, guess=None) -> GaussianLinearisation:
+    """Equivalent rate and mean force of a spring curve over its potential density.
+
+    The stationary travel density of an oscillator with the restoring force ``F(s) - a``
+    (``a`` the mean load it carries), linear damping and white-noise forcing is exactly
+    ``p(s) ~ exp(-(G(s) - a*s)/T)``, ``G = int F`` (Caughey 1963); ``T`` is the equivalent
+    linear model's ``k_eq * sigma^2``. Given the mean travel ``mu`` and the RMS ``sigma`` [m],
+    ``a`` and ``T`` are solved so that p has that mean and variance (two-dimensional Newton,
+    vectorised); then ``E_p[F] = a`` (the mean force) and the energy-balance rate
+    ``E_p[(F - a)(S - mu)] / sigma^2 = T / sigma^2`` (integration by parts) is the rate whose
+    linear oscillator has the variance of p. For a linear spring both equal the Gaussian values.
+
+    Parameters
+    ----------
+    force : callable
+        ``force(s) -> F`` [N] vectorised, non-decreasing (e.g. ``PiecewisePolynomial.value``).
+    mu, sigma : array
+        Mean and RMS of the travel [m] (broadcast together; sigma > 0 where not tangent).
+    guess : GaussianLinearisation, optional
+        Starting (mean force, rate), default the Gaussian ones of the caller.
+    """
+    mu, sigma = _as_mu_sigma(mu, sigma)
+    pos = sigma > 0.0
+    sd = np.where(pos, sigma, 1.0)[..., None]
+    s = mu[..., None] + sd * _SPRING_NODES
+    f = force(s)
+    dt = sd * (_SPRING_NODES[1] - _SPRING_NODES[0])
+    g = np.concatenate(
+        [np.zeros((*f.shape[:-1], 1)), np.cumsum(0.5 * (f[..., 1:] + f[..., :-1]) * dt, -1)], -1
+    )
+    y = (s - mu[..., None]) / sd  # standardised travel
+    if guess is None:
+        c = np.gradient(f, axis=-1) / dt
+        w = np.exp(-0.5 * y * y)
+        w = w / w.sum(-1, keepdims=True)
+        a, k = np.sum(w * f, -1), np.sum(w * c, -1)
+    else:
+        a, k = np.broadcast_to(guess.mean, mu.shape), np.broadcast_to(guess.rate, mu.shape)
+    beta = 1.0 / np.maximum(k * sd[..., 0] ** 2, 1e-300)  # 1/T
+    gy = g / sd  # G in units of force*sigma
+    for _ in range(30):
+        expo = -beta[..., None] * sd * (gy - a[..., None] * y)
+        w = _log_weights(expo)
+        m1 = np.sum(w * y, -1)
+        yc = y - m1[..., None]
+        m2 = np.sum(w * yc * yc, -1)
+        e = sd * (gy - a[..., None] * y)
+        ec = e - np.sum(w * e, -1)[..., None]
+        # d(m1, m2)/d(a, beta): the exponent is -beta*(G - a*s)
+        j11 = beta * sd[..., 0] * m2
+        j12 = -np.sum(w * yc * ec, -1)
+        j21 = beta * sd[..., 0] * np.sum(w * yc**3, -1)
+        j22 = -np.sum(w * (yc * yc - m2[..., None]) * ec, -1)
+        r1, r2 = m1, m2 - 1.0
+        det = j11 * j22 - j12 * j21
+        da = (j22 * r1 - j12 * r2) / det
+        db = (j11 * r2 - j21 * r1) / det
+        a = a - da
+        beta = np.maximum(beta - db, 0.2 * beta)
+        if np.all(np.abs(r1) + np.abs(r2) < 1e-10):
+            break
+    rate = 1.0 / (beta * sd[..., 0] ** 2)
+    f0 = force(mu)
+    return GaussianLinearisation(np.where(pos, a, f0), np.where(pos, rate, np.nan))
