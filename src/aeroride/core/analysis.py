@@ -42,6 +42,7 @@ from aeroride.core.equivalent import (
     exceedance_probability,
     fixed_point,
     ndtr,
+    quadratic_form_psd,
     tyre_unclipped_load,
 )
 from aeroride.core.linear import (
@@ -114,6 +115,9 @@ class EquivalentResult:
     # over the ride-height spread); 1 the aero loads at the mean ride heights only; 0 the mean
     # held at the quasi-static state: the fall-backs where the fuller model has no fixed point
     mean_level: np.ndarray
+    # [N^2] (n, 2) contact-load variance of the aero loads' quadratic part (AERO_QUADRATIC),
+    # included in the response's variance and in contact_load_rms
+    aero_quadratic_variance: np.ndarray | None = None
 
     @property
     def wheel_damping(self) -> np.ndarray:
@@ -136,7 +140,10 @@ class EquivalentResult:
         the Gaussian unclipped load ``N(unclipped_load, unclipped_load_rms^2)`` clipped at zero
         (:func:`aeroride.core.equivalent.clipped_gaussian_std`). Below about 1 % lift-off it is
         the linear model's contact-load RMS; beyond, it is what a rig or a load cell records."""
-        return clipped_gaussian_std(self.unclipped_load, self.unclipped_load_rms)
+        extra = 0.0 if self.aero_quadratic_variance is None else self.aero_quadratic_variance
+        return clipped_gaussian_std(
+            self.unclipped_load, np.sqrt(self.unclipped_load_rms**2 + extra)
+        )
 
 
 @dataclass(frozen=True)
@@ -386,8 +393,22 @@ def linearised_response(
         return lin, resp, None
     eq = equivalent_linearisation(resp)
     lin_eq = equivalent_model(sw, _rates_of(eq), _mean_of(eq))
-    resp_eq = _equivalent_response(response(lin_eq, road, band=band, rtol=rtol), eq)
-    return lin_eq, resp_eq, eq
+    resp_eq = response(lin_eq, road, band=band, rtol=rtol)
+    if AERO_QUADRATIC:
+        extra = np.zeros_like(eq.unclipped_load_rms)
+        on = eq.included & resp_eq.valid
+        if on.any():
+            extra[on] = aero_quadratic_variance(
+                lin_eq.rows(on),
+                sw.speed[on],
+                eq.mean_ride_height[on],
+                eq.ride_height_cov[on] * (eq.mean_level[on] == 2)[:, None, None],
+                resp_eq.road,
+                band,
+            )
+        eq = dataclasses.replace(eq, aero_quadratic_variance=extra)
+        resp_eq = dataclasses.replace(resp_eq, variance=resp_eq.variance + extra)
+    return lin_eq, _equivalent_response(resp_eq, eq), eq
 
 
 def _rates_of(eq: EquivalentResult) -> dict:
@@ -526,7 +547,7 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
         m_start = m
         contact = ndtr(_ratio(m, s_load))
         h = np.where(fixed, sw.ride_height[rows], h0 - mu - (m - p0) / kt)
-        cz, slope = aero_expectation(car.aero, h, cov, order)
+        cz, slope = aero_expectation(car.aero, h, cov, order, bounds=_aero_bounds(car))
         res = np.where(fixed, 0.0, fs + damper_mean - qs[:, None] * cz)
         dh = -(1.0 + ks / (kt * np.maximum(contact, 1e-12)))
         jac = -(qs[:, None, None] * slope) * dh[:, None, :]
@@ -546,12 +567,28 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
 def _aero_order(car: Car) -> int:
     """Gauss-Hermite points per ride height for the aero expectations: 3 for the seed's
     polynomials (a quadratic Cz times a linear balance or pitch moment is a cubic, integrated
-    exactly), 7 for a grid (spline) map."""
+    exactly), 7 for a grid (spline) map or a polynomial held at its range (``AERO_RANGE``)."""
     from aeroride.core.car import Polynomial2
 
     a = car.aero
     maps = (a.downforce, a.balance if a.balance is not None else a.pitch_moment)
-    return 3 if all(type(x) is Polynomial2 for x in maps) else 7
+    exact = all(type(x) is Polynomial2 for x in maps)
+    return 3 if exact and _aero_bounds(car) is None else AERO_RANGE_ORDER
+
+
+# True: the equivalent model averages the seed's polynomial aeromap as the rig runs it, held at
+# its range's edges (ground clearance to twice the static ride height, the ride height clipped:
+# rig.default_aeromap_range); False: the polynomial everywhere (docs/..., 3.6)
+AERO_RANGE = False
+AERO_RANGE_ORDER = 7  # Gauss-Hermite points per ride height over a clipped (kinked) map
+
+
+def _aero_bounds(car: Car):
+    """The ride-height range ((lo, hi), (lo, hi)) [m] of the seed's polynomial map, or None."""
+    if not (AERO_RANGE and car.aero.polynomial):
+        return None
+    c = car.ground_clearance
+    return ((c, 2.0 * car.front.static_ride_height), (c, 2.0 * car.rear.static_ride_height))
 
 
 def _damper_equivalent(axle, sigma_v: np.ndarray):
@@ -969,3 +1006,121 @@ def _equivalent_result(sw, rates, mean, stats, rows, fp) -> EquivalentResult:
         quasi_static_travel=np.array(sw.wheel_travel, dtype=float),
         mean_level=np.where(included, mean["level"], 0),
     )
+
+
+# the aero loads' quadratic part (docs/dampers-and-equivalent-linearisation.md, 3.6): True adds
+# the contact-load variance of the second-order aero load of the Gaussian ride heights
+AERO_QUADRATIC = False
+QUADRATIC_STEP = 0.05  # [Hz] uniform grid of the ride-height and quadratic-load spectra
+QUADRATIC_TOP = 10.0  # [Hz] its top (the ride heights' variance lies well below)
+
+
+def _aero_hessian(car: Car, h: np.ndarray, qs: np.ndarray) -> np.ndarray:
+    """Half the Hessian of each axle's aero load in the ride heights, (n, 2 axles, 2, 2) [N/m^2]:
+    the quadratic form ``dh^T B_i dh`` of the load about the mean ride heights ``h`` (n, 2)
+    (central differences of the analytic slopes: exact for the seed's cubic axle coefficients)."""
+    step = 1e-4  # [m]
+    cols = []
+    for j in range(2):
+        e = np.zeros(2)
+        e[j] = step
+        up = car.aero.axle_coefficients(h[:, 0] + e[0], h[:, 1] + e[1])
+        dn = car.aero.axle_coefficients(h[:, 0] - e[0], h[:, 1] - e[1])
+        cols.append(
+            np.stack(
+                [
+                    (np.stack(up[2], -1) - np.stack(dn[2], -1)) / (2 * step),
+                    (np.stack(up[3], -1) - np.stack(dn[3], -1)) / (2 * step),
+                ],
+                axis=1,
+            )
+        )  # (n, axle, i) = d(dCz_axle/dh_i)/dh_j
+    hess = np.stack(cols, axis=-1)
+    hess = 0.5 * (hess + np.swapaxes(hess, -1, -2))
+    return 0.5 * qs[:, None, None, None] * hess
+
+
+def _resolvent_rows(lin: LinearModel, rows: np.ndarray, cols: np.ndarray, w: np.ndarray):
+    """``rows (iw - A)^-1 cols`` (n, f, r, c) by the pole-residue form (direct solves where the
+    eigenvectors are ill-conditioned)."""
+    from aeroride.core.response import well_conditioned
+
+    lam, vec = lin.eig
+    out = np.empty((lam.shape[0], w.size, rows.shape[1], cols.shape[2]), dtype=complex)
+    ok = well_conditioned(vec)
+    if ok.any():
+        left = rows[ok] @ vec[ok]  # (m, r, 8)
+        right = np.linalg.solve(vec[ok], cols[ok].astype(complex))  # (m, 8, c)
+        pole = 1.0 / (1j * w[None, :, None] - lam[ok][:, None, :])  # (m, f, 8)
+        out[ok] = (left[:, None] * pole[:, :, None, :]) @ right[:, None]
+    for s in np.flatnonzero(~ok):
+        eye = np.eye(lin.A.shape[1])
+        x = np.linalg.solve(1j * w[:, None, None] * eye - lin.A[s], cols[s])
+        out[s] = rows[s] @ x
+    return out
+
+
+def _binned_psd(road, speed: np.ndarray, f: np.ndarray, df: float, band) -> np.ndarray:
+    """The road's temporal PSD averaged over each bin ``[f - df/2, f + df/2]`` within the band
+    (n, f) [m^2/Hz]: 4-point Gauss-Legendre in each bin's part inside the band, so a coarse
+    grid still carries the band's variance where the PSD is steep (its bottom)."""
+    x, wq = np.polynomial.legendre.leggauss(4)
+    lo = np.clip(f - 0.5 * df, *band)
+    hi = np.clip(f + 0.5 * df, *band)
+    nodes = (0.5 * (lo + hi))[:, None] + (0.5 * (hi - lo))[:, None] * x
+    keep = hi > lo
+    out = np.zeros((speed.size, f.size))
+    psd = road.temporal_psd(nodes[keep].ravel(), speed).reshape(speed.size, -1, x.size)
+    out[:, keep] = (psd @ wq) * (0.5 * (hi - lo)[keep]) / df
+    return out
+
+
+def _aero_forms(car: Car, mean_h: np.ndarray, cov: np.ndarray, qs: np.ndarray) -> np.ndarray:
+    """The quadratic forms B_i (n, 2 axles, 2, 2) [N/m^2] of the aero loads' second-order
+    Wiener-Hermite term: half the Gaussian mean Hessian ``E[grad2 F_i(H)]`` of the map the
+    model averages (held at its range, :func:`_aero_bounds`), the Hessian at the mean where the
+    ride heights have no spread."""
+    b = _aero_hessian(car, mean_h, qs)
+    _, _, hess, ok = aero_expectation(
+        car.aero, mean_h, cov, _aero_order(car), bounds=_aero_bounds(car), hessian=True
+    )
+    b[ok] = 0.5 * qs[ok, None, None, None] * 0.5 * (hess[ok] + np.swapaxes(hess[ok], -1, -2))
+    return b
+
+
+def aero_quadratic_variance(
+    lin: LinearModel, speed: np.ndarray, mean_h: np.ndarray, cov: np.ndarray, road, band
+) -> np.ndarray:
+    """Contact-load variance (n, 2) [N^2] of the aero loads' quadratic part.
+
+    The equivalent linear model carries the aero loads' Gaussian mean and mean slope; the
+    quadratic remainder ``Q_i = dh^T B_i dh - tr(B_i Cov h)`` (B_i: half the Hessian of axle i's
+    load at the mean ride heights, :func:`_aero_hessian`) is uncorrelated with every linear
+    output of the Gaussian ride heights (their odd moments vanish), so it adds its own
+    variance: its covariance follows from the ride heights' covariance function ``R(t)``
+    exactly, ``Cov(Q_i(0), Q_j(t)) = 2 tr(B_i R(t) B_j R(t)^T)`` (Isserlis' theorem), and it
+    reaches the contact loads through the model as forces on the body at the axles (the
+    second-order Volterra term of the aero loads). Spectra on a uniform grid of
+    ``QUADRATIC_STEP`` up to ``QUADRATIC_TOP``, covariances by real FFTs.
+    """
+    car = lin.sweep.car
+    n = lin.A.shape[0]
+    df = QUADRATIC_STEP
+    top = min(QUADRATIC_TOP, band[1])
+    f = df * np.arange(1, round(top / df) + 1)
+    w = 2 * np.pi * f
+    g = _binned_psd(road, speed, f, df, band)
+    _, p = _kinematics(car.a, car.b)
+    crh, drh, _ = _ride_height_rows(lin)
+    lin_b = np.concatenate([lin.B, np.zeros_like(lin.B)], axis=2)
+    lin_b[:, 4:, 2:] = np.linalg.solve(lin.M, np.broadcast_to(p.T, (n, 4, 2)))
+    cols = lin_b  # road inputs, then the axle forces on the body
+    h_all = _resolvent_rows(lin, np.concatenate([crh[:, :2], lin.Cs], axis=1), cols, w)
+    h_road = h_all[:, :, :2, :2] + drh[:, None, :2]  # ride heights per road input
+    hc = h_all[:, :, 2:, 2:]  # contact loads per axle force
+    delay = np.exp(-1j * w[None, :] * lin.tau[:, None])
+    t = h_road[..., 0] + h_road[..., 1] * delay[..., None]  # (n, f, 2) per unit road
+    qs = 0.5 * car.aero.air_density * car.aero.reference_area * speed**2
+    sq = quadratic_form_psd(t, g, _aero_forms(car, mean_h, cov, qs), df)
+    sc = np.einsum("nfab,nfbc,nfdc->nfad", hc, sq, hc.conj())
+    return df * np.sum(np.real(np.diagonal(sc, axis1=2, axis2=3)), axis=1)

@@ -829,7 +829,7 @@ def _hermite_2d(order: int) -> tuple[np.ndarray, np.ndarray]:
     return zz, np.outer(w, w).ravel()
 
 
-def aero_expectation(aero, mean, cov, order: int = 5):
+def aero_expectation(aero, mean, cov, order: int = 5, bounds=None, hessian: bool = False):
     """Gaussian expectations of the axle downforce coefficients and of their slopes.
 
     Over the ride heights ``H ~ N(mean, cov)`` (front, rear), by tensor Gauss-Hermite
@@ -850,6 +850,14 @@ def aero_expectation(aero, mean, cov, order: int = 5):
         Their covariance [m^2] (symmetric, positive semi-definite).
     order : int
         Nodes per ride height.
+    bounds : ((lo, hi), (lo, hi)), optional
+        Ride-height range [m] per axle beyond which the map is held at its edge (the ride height
+        clipped, as the rig holds the seed's polynomial: ``rig.default_aeromap_range``); the
+        slopes are zero outside. None: the map everywhere.
+    hessian : bool
+        Also return ``E[d2CzX/dh dh]`` (n, 2, 2, 2) [1/m^2], by Stein's second-order identity
+        ``E[grad2 g(H)] = L^-T E[(Z Z^T - I) g] L^-1`` (H = mean + L Z), which needs no second
+        derivative and counts the curvature of the edges of a clipped map.
 
     Returns
     -------
@@ -870,10 +878,37 @@ def aero_expectation(aero, mean, cov, order: int = 5):
     c2 = np.sqrt(1.0 - rho**2)
     hf = mean[:, 0:1] + s1[:, None] * z[None, :, 0]
     hr = mean[:, 1:2] + s2[:, None] * (rho[:, None] * z[None, :, 0] + c2[:, None] * z[None, :, 1])
+    inside = np.ones((2, n, k))
+    if bounds is not None:
+        (flo, fhi), (rlo, rhi) = bounds
+        inside = np.stack([(hf > flo) & (hf < fhi), (hr > rlo) & (hr < rhi)]).astype(float)
+        hf, hr = np.clip(hf, flo, fhi), np.clip(hr, rlo, rhi)
     czf, czr, dczf, dczr = aero.axle_coefficients(hf.ravel(), hr.ravel())
-    values = np.stack([czf, czr, dczf[0], dczf[1], dczr[0], dczr[1]], axis=-1)
+    inside = inside.reshape(2, -1)
+    values = np.stack(
+        [
+            czf,
+            czr,
+            dczf[0] * inside[0],
+            dczf[1] * inside[1],
+            dczr[0] * inside[0],
+            dczr[1] * inside[1],
+        ],
+        axis=-1,
+    )
     e = np.einsum("nkv,k->nv", np.reshape(values, (n, k, 6)), w)
-    return e[:, :2], e[:, 2:].reshape(n, 2, 2)
+    if not hessian:
+        return e[:, :2], e[:, 2:].reshape(n, 2, 2)
+    zz = z[:, :, None] * z[:, None, :] - np.eye(2)  # (k, 2, 2)
+    m2 = np.einsum("nka,kij,k->naij", np.reshape(values[:, :2], (n, k, 2)), zz, w)
+    lower = np.zeros((n, 2, 2))
+    lower[:, 0, 0], lower[:, 1, 0], lower[:, 1, 1] = s1, s2 * rho, s2 * c2
+    ok = np.abs(lower[:, 0, 0] * lower[:, 1, 1]) > 1e-12 * np.maximum(s1 * s2, 1e-300)
+    ok &= (s1 > 0) & (s2 > 0)
+    inv = np.zeros_like(lower)
+    inv[ok] = np.linalg.inv(lower[ok])
+    hess = np.einsum("nba,nkbc,ncd->nkad", inv, m2, inv)
+    return e[:, :2], e[:, 2:].reshape(n, 2, 2), hess, ok
 
 
 # ---------------------------------------------------------------------------------------------
@@ -967,7 +1002,7 @@ def _envelope_moments(force, u: np.ndarray, temperature: np.ndarray):
     """Per-amplitude weights of ``p(u) ~ u exp(-Phi(u)/D)`` with ``Phi(u) = int_0^u 2 P(a)/a da``,
     ``P(a) = E[F(a sin t) a sin t]`` over a uniform phase (the power at amplitude a), and the
     conditional arcsine moments E[F], E[F v], E[v^2], E[v^4] at each amplitude."""
-    k = 64  # Gauss-Chebyshev nodes of the arcsine law: E[h(a sin t)] = mean of h(a cos(...))
+    k = 32  # Gauss-Chebyshev nodes of the arcsine law: E[h(a sin t)] = mean of h(a cos(...))
     s = np.cos((2.0 * np.arange(1, k + 1) - 1.0) * np.pi / (2 * k))
     vel = u[..., None] * s
     f = force(vel)
@@ -1035,8 +1070,8 @@ def velocity_closure(curve: PiecewisePolynomial, closure: str = "drag") -> Veloc
         w, f = _drag_moments(curve.value, v, temperature)
         m2 = np.sum(w * v * v, axis=1)
         e_fv, e_f, m4 = np.sum(w * f * v, axis=1), np.sum(w * f, axis=1), np.sum(w * v**4, axis=1)
-    else:
-        u = spread * np.linspace(_SPAN / _VELOCITY_POINTS, _SPAN, _VELOCITY_POINTS)
+    else:  # amplitudes: fewer nodes (each carries a phase average)
+        u = spread * np.linspace(_SPAN / 400, _SPAN, 400)
         w, power, mean_f = _envelope_moments(curve.value, u, temperature)
         m2 = 0.5 * np.sum(w * u * u, axis=1)
         e_fv, e_f = np.sum(w * power, axis=1), np.sum(w * mean_f, axis=1)
@@ -1122,3 +1157,47 @@ def potential_closure(force, mu, sigma, guess=None) -> GaussianLinearisation:
     rate = 1.0 / (beta * sd[..., 0] ** 2)
     f0 = force(mu)
     return GaussianLinearisation(np.where(pos, a, f0), np.where(pos, rate, np.nan))
+
+
+def quadratic_form_psd(transfer, psd, forms, step: float) -> np.ndarray:
+    """One-sided cross PSD of quadratic forms ``Q_i = X^T B_i X`` of a Gaussian vector process.
+
+    ``X(t)`` (d components) is the response of transfer functions ``transfer`` to one scalar
+    stationary Gaussian input of one-sided PSD ``psd``, both on the uniform grid
+    ``f_k = k*step``, k = 1..N (nothing below ``step`` or above ``N*step``). By Isserlis'
+    theorem the fluctuations of the forms have the covariance
+    ``Cov(Q_i(t), Q_j(t + s)) = 2 tr(B_i R(s) B_j R(s)^T)``, ``R(s) = E[X(t) X(t + s)^T]``;
+    R comes from the spectrum and the forms' spectrum back from their covariance by real FFTs
+    on the period ``1/step`` (the frequencies of the products reach ``2*N*step``; their part
+    above ``N*step`` is not returned). Q is uncorrelated with every linear functional of X
+    (odd moments of a zero-mean Gaussian vanish).
+
+    Parameters
+    ----------
+    transfer : (n, N, d) complex array
+        X per unit input at each frequency (n independent cases, e.g. speeds).
+    psd : (n, N) array
+        One-sided PSD of the input [unit^2/Hz].
+    forms : (n, q, d, d) array
+        Symmetric matrices B_i.
+    step : float
+        Frequency step [Hz].
+
+    Returns
+    -------
+    (n, N, q, q) complex array
+        One-sided cross PSD ``G_ij(f_k)`` of the forms (Hermitian in i, j), with
+        ``Cov(Q_i, Q_j) ~ sum_k Re G_ij(f_k) * step`` up to the products' part above the grid.
+    """
+    t = np.asarray(transfer)
+    n, size, _ = t.shape
+    # one-sided spectral matrix E[X_a conj(X_b)] = t_a conj(t_b) psd; R(s) = Re sum conj(.) e^{iws}
+    spec = t[..., :, None].conj() * t[..., None, :] * psd[..., None, None]
+    m = 4 * (size + 1)  # twice the spectrum's span: the products' frequencies do not alias
+    pad = np.zeros((n, 1, *spec.shape[2:]), dtype=complex)
+    r = np.fft.irfft(np.concatenate([pad, spec], axis=1), n=m, axis=1) * (0.5 * m * step)
+    b = np.asarray(forms, dtype=float)
+    brb = (b[:, :, None, None] @ r[:, None, None]) @ b[:, None, :, None]  # (n, i, j, m, d, d)
+    cov = 2.0 * np.sum(brb * r[:, None, None], axis=(-1, -2))  # tr(B_i R B_j R^T)
+    g = (2.0 / (m * step)) * np.conj(np.fft.rfft(cov, axis=-1))[..., 1 : size + 1]
+    return np.moveaxis(g, -1, 1)
