@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 import aeroride as ar
-from aeroride.core import equivalent
+from aeroride.core import analysis, equivalent
 from aeroride.core.analysis import analyze
 from aeroride.core.equivalent import clipped_gaussian_std
 from aeroride.core.model import suspension_travel
@@ -347,8 +347,9 @@ def damper_statistics(
     road = ar.iso8608(road_class)
     rows = [
         "| km/h | axle | velocity RMS rig / equiv. [m/s] | excess kurtosis (rig) "
-        "| rig E[F v]/E[v^2] [N*s/m] | equiv. E[dF/dv] [N*s/m] |",
-        "|" + "---|" * 6,
+        "| rig E[F v]/E[v^2] [N*s/m] | equiv. E[dF/dv] [N*s/m] "
+        "| Maxwell closure at the rig's RMS [N*s/m] | its excess kurtosis |",
+        "|" + "---|" * 8,
     ]
     for kph in speeds_kph:
         v = kph * KPH
@@ -368,10 +369,15 @@ def damper_statistics(
                 for e in ax.springs
             )
             c_rig = np.mean(f * w[:, k]) / np.mean(w[:, k] ** 2)
+            table = equivalent.velocity_closure(
+                equivalent._axle_damper_curve(ax.springs), "maxwell"
+            )
+            sv = float(np.sqrt(np.mean(w[:, k] ** 2)))
+            kurt = np.interp(np.log(sv), table.log_sigma, table.kurtosis)
             rows.append(
                 f"| {kph:.0f} | {AXLES[k]} | {w[:, k].std():.3f} / "
                 f"{eq.travel_velocity_rms[0, k]:.3f} | {kurtosis(w[:, k]):.2f} | {c_rig:.0f} "
-                f"| {eq.damper_rate[0, k]:.0f} |"
+                f"| {eq.damper_rate[0, k]:.0f} | {float(table(sv).rate):.0f} | {kurt:.2f} |"
             )
     return "\n".join(rows)
 
@@ -480,7 +486,19 @@ def main(argv: list[str] | None = None) -> int:
         choices=equivalent.SPRING_CLOSURES,
         help=f"travel density of the spring linearisation (default {equivalent.SPRING_CLOSURE})",
     )
+    ap.add_argument(
+        "--aero-range",
+        action="store_true",
+        help="average the polynomial aeromap held at the rig's range (analysis.AERO_RANGE)",
+    )
+    ap.add_argument(
+        "--aero-quadratic",
+        action="store_true",
+        help="add the aero loads' second-order term (analysis.AERO_QUADRATIC)",
+    )
     args = ap.parse_args(argv)
+    analysis.AERO_RANGE = analysis.AERO_RANGE or args.aero_range
+    analysis.AERO_QUADRATIC = analysis.AERO_QUADRATIC or args.aero_quadratic
     if args.damper_closure:
         equivalent.DAMPER_CLOSURE = args.damper_closure
     if args.spring_closure:

@@ -517,3 +517,14 @@ def test_equivalent_model_with_the_tangent_state_is_the_tangent_model(example_ca
     assert_allclose(eq.A, a_mat, rtol=1e-12, atol=1e-9 * np.abs(a_mat).max())
     assert_allclose(eq.B, b_mat, rtol=1e-12, atol=1e-9 * np.abs(b_mat).max())
     assert not np.allclose(eq.K, lin.K)
+    # the fixed point's direct assembly (no aeromap evaluation, no first-order increments) is
+    # the same model, with other rates too
+    from aeroride.core.analysis import _assembled_model
+
+    rates = {k: v * (1.0 + 0.3 * (k in ("k", "c", "kt"))) for k, v in rates.items()}
+    rows = np.arange(1, SPEEDS.size)
+    eq = equivalent_model(sw, rates, mean, rows=rows)
+    direct = _assembled_model(sw, rates, mean, rows)
+    for name in ("K", "C", "B0", "B1", "A", "B", "Cs", "Ds", "E", "Cm", "Dm", "Em", "tau"):
+        x = getattr(eq, name)
+        assert_allclose(getattr(direct, name), x, rtol=1e-12, atol=1e-12 * np.abs(x).max())

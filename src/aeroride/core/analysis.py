@@ -67,9 +67,11 @@ from aeroride.core.road import RoadPSD, default_road
 from aeroride.errors import InputError
 
 LINEARISATIONS = ("tangent", "equivalent")
-# [-] fixed-point tolerance on the RMS travels, velocities and deflections: half the default
-# grid tolerance of the RMS (DEFAULT_RTOL), so the iteration adds less than the integration
-EQUIVALENT_RTOL = 0.5 * DEFAULT_RTOL
+# [-] fixed-point tolerance on the RMS travels, velocities and deflections: the default grid
+# tolerance of the RMS (DEFAULT_RTOL). The accelerated iteration's last step lands well inside
+# it: against half of it the contact-load RMS moves by at most 5e-5 (the clipped one 4e-4) on
+# classes B and C for both example cars, with 8-14 % fewer evaluations
+EQUIVALENT_RTOL = DEFAULT_RTOL
 EQUIVALENT_MAX_ITER = 60  # map evaluations per speed before it is declared not converged
 MEAN_ATOL = 1e-6  # [m] Newton step on the mean wheel travels at which the mean is solved
 MEAN_STEP_LOOSE = 1e-4  # [m] the same inside the fixed point (the next evaluation goes on)
@@ -580,7 +582,9 @@ def _aero_order(car: Car) -> int:
 # its range's edges (ground clearance to twice the static ride height, the ride height clipped:
 # rig.default_aeromap_range); False: the polynomial everywhere (docs/..., 3.6)
 AERO_RANGE = False
-AERO_RANGE_ORDER = 7  # Gauss-Hermite points per ride height over a clipped (kinked) map
+# Gauss-Hermite points per ride height over a clipped (kinked) map: the validation's cell
+# counts move by up to 4 of 120 between 7 and 21 points, and settle from 21 to 31
+AERO_RANGE_ORDER = 31
 
 
 def _aero_bounds(car: Car):
@@ -698,6 +702,71 @@ def equivalent_model(sw: SweepResult, rates: dict, mean: dict, rows=None) -> Lin
     return _with_aero_slope(lin, mean["slope"][sel])
 
 
+def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray) -> LinearModel:
+    """:func:`equivalent_model` of the speeds ``rows`` assembled directly, for the fixed point.
+
+    The same matrices (``K = T' diag(k) T + diag(0, 0, k_t) + P' G P``, ``C`` likewise with the
+    induced-angle map, seed eqs. 10-16) from the rates and the mean aero stiffness ``G``
+    without evaluating the aeromap at the ride heights, which the equivalent model replaces
+    anyway; equal to :func:`equivalent_model` to rounding (tested).
+    """
+    from aeroride.core.linear import _SEL_U, _first_order, _motion_outputs, _wheelbase_delay
+    from aeroride.core.model import mass_matrix
+
+    car = sw.car
+    n = rows.size
+    t, p = _kinematics(car.a, car.b)
+    lq = car.induced_lever
+    w = np.array([[-car.a, car.a * lq, 0.0, 0.0], [car.b, -car.b * lq, 0.0, 0.0]])
+    speed = sw.speed[rows]
+    g = mean["slope"][rows]
+    g_damp = g / np.where(speed > 0, speed, 1.0)[:, None, None] * (speed > 0)[:, None, None]
+    tt = (t[:, :, None] * t[:, None, :]).reshape(2, 16)
+    uu = (_SEL_U[:, :, None] * _SEL_U[:, None, :]).reshape(2, 16)
+    kt, ct = rates["kt"][rows], rates["ct"][rows]
+    k_aero = np.einsum("ia,nij,jb->nab", p, g, p)
+    c_aero = np.einsum("ia,nij,jb->nab", p, g_damp, w)
+    kk = (rates["k"][rows] @ tt + kt @ uu).reshape(n, 4, 4) + k_aero
+    cw = rates["c"][rows] + rates["h"][rows]
+    cc = (cw @ tt + ct @ uu).reshape(n, 4, 4) + c_aero
+    b0 = _SEL_U.T[None] * kt[:, None, :]
+    if car.aero.datum == "road":
+        b0 = b0 + aero_road_input(k_aero, car.a, car.b)
+    b1 = _SEL_U.T[None] * ct[:, None, :]
+    mm = np.broadcast_to(mass_matrix(car), (n, 4, 4))
+    a_mat, b_mat, cs, ds, e, minv_b1 = _first_order(mm, cc, kk, b0, b1, kt, ct)
+    cm, dm, em = _motion_outputs(t, minv_b1)
+    shifted = dataclasses.replace(
+        sw,
+        speed=speed,
+        wheel_travel=mean["mu"][rows],
+        ride_height=mean["h"][rows],
+        contact_load=mean["load"][rows],
+        axle_downforce=mean["aero"][rows],
+        axle_rate=rates["k"][rows],
+    )
+    return LinearModel(
+        sweep=shifted,
+        M=np.array(mm),
+        C=cc,
+        K=kk,
+        B0=b0,
+        B1=b1,
+        K_aero=k_aero,
+        C_aero=c_aero,
+        A=a_mat,
+        B=b_mat,
+        Cs=cs,
+        Ds=ds,
+        E=e,
+        tau=_wheelbase_delay(car.wheelbase, speed),
+        Cm=cm,
+        Dm=dm,
+        Em=em,
+        aero_on_road=np.full(n, car.aero.datum == "road"),
+    )
+
+
 def _with_aero_slope(lin: LinearModel, g: np.ndarray) -> LinearModel:
     """``lin`` with the aero stiffness matrix ``g[i, j] = dF_aero_i/dh_j`` (n, 2, 2) [N/m]."""
     car = lin.sweep.car
@@ -776,7 +845,7 @@ def equivalent_linearisation(
             new = _element_rates(sw, r, sig, mean)
             for key, value in new.items():
                 rates[key][r] = value
-            return grid.rms(equivalent_model(sw, rates, mean, rows=r), at[index])
+            return grid.rms(_assembled_model(sw, rates, mean, r), at[index])
 
         return fixed_point(
             evaluate, start[at], relaxation=1.0, rtol=rtol, max_iter=max_iter, memory=3

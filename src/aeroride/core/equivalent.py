@@ -1022,7 +1022,7 @@ def _envelope_moments(force, u: np.ndarray, temperature: np.ndarray):
 
 
 @lru_cache(maxsize=64)
-def velocity_closure(curve: PiecewisePolynomial, closure: str = "drag") -> VelocityClosure:
+def velocity_closure(curve: PiecewisePolynomial, closure: str = "maxwell") -> VelocityClosure:
     """The damper closure table of a force-velocity curve (:class:`VelocityClosure`).
 
     Parameters
