@@ -1043,10 +1043,11 @@ def velocity_closure(curve: PiecewisePolynomial, closure: str = "maxwell") -> Ve
         integral of F and ``lam`` the mean force that holds the mean velocity at zero (the
         spring's reaction to the damper's jacking); the limit of a heavily damped mode.
         ``"envelope"``: stochastic averaging of a lightly damped mode (Roberts & Spanos,
-        Int. J. Non-Linear Mech. 21, 1986): the amplitude density ``p(u) ~ u exp(-int_0^u c(a) a da / D)`` with the
-        describing-function damping ``c(a) = 2 P(a)/a^2`` and, given the amplitude, an
-        arcsine velocity. Both give ``E[F V] = D`` and reduce to the Gaussian for a linear
-        curve, whose energy-balance rate is ``E[dF/dv]`` (Stein's lemma).
+        Int. J. Non-Linear Mech. 21, 1986): the amplitude density
+        ``p(u) ~ u exp(-int_0^u c(a) a da / D)`` with the describing-function damping
+        ``c(a) = 2 P(a)/a^2`` and, given the amplitude, an arcsine velocity. All three give
+        ``E[F V] = D`` and reduce to the Gaussian for a linear curve, whose energy-balance rate
+        is ``E[dF/dv]`` (Stein's lemma).
     """
     if closure not in ("maxwell", "drag", "envelope"):
         raise InputError(f"damper closure must be 'maxwell', 'drag' or 'envelope', got {closure!r}")
