@@ -312,6 +312,27 @@ def test_quarter_car_digressive_damper_against_monte_carlo():
         mean, se = mean_and_error(mc)
         assert abs(model / mean - 1) <= closure + 3 * se / mean, (mean, se, model)
         assert abs(tangent / mean - 1) > 2 * abs(model / mean - 1), (mean, tangent, model)
+    # the non-Gaussian damper closures (options): the Gaussian velocity (4.5 % low) and the
+    # Maxwell density's heavy tails (its overdamped limit, 6 % high) bracket the simulated
+    # velocity RMS; the drag density is within 2.2 % of it, closer than the Gaussian. None of
+    # them brings the contact load closer (all 1.8-3.2 % low), as on the rig
+    from aeroride.core import equivalent as equiv_module
+
+    got = {}
+    for name in ("maxwell", "drag"):
+        monkey = pytest.MonkeyPatch()
+        monkey.setattr(equiv_module, "DAMPER_CLOSURE", name)
+        r = analyze(car, speeds=[V_MC], road=road, band=BAND, linearisation="equivalent")
+        monkey.undo()
+        got[name] = (r.equivalent.travel_velocity_rms[0, 0], r.response.rms[0, 0])
+    v_mc, se = mean_and_error(velocity)
+    v_gauss = eq.equivalent.travel_velocity_rms[0, 0]
+    assert v_gauss < v_mc - se and got["maxwell"][0] > v_mc + se
+    assert abs(got["drag"][0] / v_mc - 1) < abs(v_gauss / v_mc - 1)
+    assert abs(got["drag"][0] / v_mc - 1) < 0.03 + 3 * se / v_mc
+    l_mc, _ = mean_and_error(load)
+    for name in got:
+        assert abs(got[name][1] / l_mc - 1) >= abs(eq.response.rms[0, 0] / l_mc - 1) - 1e-3
 
 
 def test_equations_of_motion_use_the_damper_curve(frozen_car):
