@@ -22,6 +22,7 @@ from rich.text import Text
 from aeroride.cli._options import (  # re-exported: every command takes them from here
     DEFAULT_ROAD_CLASS,
     DEFAULT_WAVINESS,
+    HERTZ,
     MAX_BAND_HZ,
     MAX_SPEEDS,
     RHPI_UNIT,
@@ -36,6 +37,7 @@ from aeroride.cli._options import (  # re-exported: every command takes them fro
     check_band,
     finite_positive,
     fmt_rhpi,
+    number_in,
     parse_band,
     parse_length,
     parse_one_speed,
@@ -56,6 +58,7 @@ if TYPE_CHECKING:  # the circuits and roads load with the commands that take the
 __all__ = [
     "DEFAULT_ROAD_CLASS",
     "DEFAULT_WAVINESS",
+    "HERTZ",
     "MAX_BAND_HZ",
     "MAX_SPEEDS",
     "RHPI_UNIT",
@@ -75,6 +78,7 @@ __all__ = [
     "finite_positive",
     "fmt",
     "fmt_rhpi",
+    "number_in",
     "parse_band",
     "parse_length",
     "parse_one_speed",

@@ -184,6 +184,37 @@ def parse_length(text: str, option: str) -> float:
     return value
 
 
+def number_in(
+    option: str, unit: str, what: str, example: str, *, zero: bool = False, judge: bool = True
+):
+    """An argparse ``type`` for ``option``: a bare number in ``unit``, or a value with any unit
+    of that kind.
+
+    ``number_in("--duration", "s", "a time", "60 s")`` reads "60", "60 s" and "1 min" as 60.0
+    [s]. A value that is not a number, of another kind, not finite or not > 0 (>= 0 with
+    ``zero``) is a one-line :class:`CliError` naming the option and the expected unit (raised
+    through argparse, which lets non-ValueErrors pass); ``judge=False`` leaves the finiteness
+    and the sign to the caller (``--band``: :func:`check_band`). The command line's rule: a bare
+    number takes the documented unit, a unit is accepted everywhere.
+    """
+
+    def parse(text: str) -> float:
+        expected = f'{option}: expected {what} such as "{example}" (a bare number is {unit})'
+        try:
+            value = float(text)  # a bare number, also "inf" and "nan" (judged below)
+        except ValueError:
+            try:
+                value = float(ureg.Quantity(text).to(unit).magnitude)
+            except Exception:  # pint raises many kinds; the message says what was expected
+                raise CliError(f'{expected}, got "{printable(text)}"') from None
+        if judge and not (math.isfinite(value) and (value > 0 or (zero and value == 0))):
+            sign = ">= 0" if zero else "> 0"
+            raise CliError(f'{expected}, finite and {sign}, got "{printable(text)}"')
+        return value
+
+    return parse
+
+
 # --------------------------------------------------------------------------------------------
 # The ground clearance: the same override in every command that judges ground contact
 
@@ -271,16 +302,19 @@ def add_speed_argument(parser) -> None:
     parser.add_argument("--speeds", default=None, metavar="SPEC", help=SPEEDS_HELP)
 
 
+HERTZ = number_in("--band", "Hz", "a frequency", "60 Hz", judge=False)  # check_band judges
+
+
 def add_band_argument(parser) -> None:
     """``--band LO HI`` in Hz."""
     parser.add_argument(
         "--band",
         nargs=2,
-        type=float,
+        type=HERTZ,
         default=list(DEFAULT_BAND),
         metavar=("LO", "HI"),
-        help=f"frequency band [Hz] (default {DEFAULT_BAND[0]:g} {DEFAULT_BAND[1]:g}; "
-        f"HI at most {MAX_BAND_HZ:g})",
+        help=f'frequency band [Hz, or with a unit: "0.5 Hz"] (default {DEFAULT_BAND[0]:g} '
+        f"{DEFAULT_BAND[1]:g}; HI at most {MAX_BAND_HZ:g})",
     )
 
 

@@ -19,7 +19,13 @@ import numpy as np
 
 from aeroride import __version__
 from aeroride.cli import _common as c
-from aeroride.cli._options import CliError, add_force_argument, finite_positive, output_path
+from aeroride.cli._options import (
+    CliError,
+    add_force_argument,
+    finite_positive,
+    number_in,
+    output_path,
+)
 from aeroride.core.conventions import KPH  # [m/s] per km/h
 from aeroride.core.correlate import CorrelationResult, SteadyCriteria, correlate, steady_mask
 from aeroride.core.quasistatic import AXLES
@@ -66,10 +72,11 @@ def add_parser(subparsers) -> None:
     )
     p.add_argument(
         "--max-accel",
-        type=float,
+        type=number_in("--max-accel", "m/s^2", "an acceleration", "1 m/s^2", zero=True),
         default=1.0,
-        metavar="MPS2",
-        help="largest longitudinal and lateral acceleration of a steady sample [m/s^2] (default 1)",
+        metavar="ACCEL",
+        help="largest longitudinal and lateral acceleration of a steady sample [m/s^2; "
+        '"0.1 g0" or "1 m/s^2"] (default 1)',
     )
     p.add_argument(
         "--json", metavar="PATH", type=output_path, help="also write correlation.json to PATH"

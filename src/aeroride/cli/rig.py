@@ -70,12 +70,24 @@ METAVARS = {
     "--dt": "MS",
     "--small-scale": "FACTOR",
 }
+MILLISECONDS = c.number_in("--dt", "ms", "a time step", "1 ms", zero=True)
+# (flag, default, type, help); zero and negative values are judged where they are used
 NUMBER_OPTIONS = (
-    ("--duration", 60.0, "random-road record length [s], default 60"),
-    ("--road-scale", 1.0, "road amplitude factor, default 1"),
-    ("--sweep-time", 60.0, "sweep length [s], default 60"),
-    ("--dt", 1.0, "integration time step [ms], default 1"),
-    ("--small-scale", 0.01, "--compare-linear also on the road scaled by this factor (0: no)"),
+    (
+        "--duration",
+        60.0,
+        c.number_in("--duration", "s", "a time", "60 s", zero=True),
+        'random-road record length [s; "2 min"], default 60',
+    ),
+    ("--road-scale", 1.0, float, "road amplitude factor, default 1"),
+    (
+        "--sweep-time",
+        60.0,
+        c.number_in("--sweep-time", "s", "a time", "60 s", zero=True),
+        'sweep length [s; "90 s"], default 60',
+    ),
+    ("--dt", 1.0, MILLISECONDS, 'integration time step [ms; "0.5 ms"], default 1'),
+    ("--small-scale", 0.01, float, "--compare-linear also on the road scaled by this (0: no)"),
 )
 # (title, column of LinearComparison.columns, format, factor) of the printed comparison
 COMPARE_TABLE = (
@@ -130,19 +142,19 @@ def add_parser(subparsers) -> None:
     p.add_argument("--profile", dest="road_profile", help=argparse.SUPPRESS)
     for flag, text_default, text in TEXT_OPTIONS:
         p.add_argument(flag, default=text_default, metavar=METAVARS[flag], help=text)
-    for flag, number_default, text in NUMBER_OPTIONS:
+    for flag, number_default, kind, text in NUMBER_OPTIONS:
         dest = {"--dt": "step"}.get(flag)  # args.step: the name the full car's rig reads
         kw = {"dest": dest} if dest else {}
         p.add_argument(
-            flag, type=float, default=number_default, metavar=METAVARS[flag], help=text, **kw
+            flag, type=kind, default=number_default, metavar=METAVARS[flag], help=text, **kw
         )
     # the old names of --dt and --rng-seed, hidden (--step is a study's preset step elsewhere)
-    p.add_argument("--step", type=float, dest="step", default=1.0, help=argparse.SUPPRESS)
+    p.add_argument("--step", type=MILLISECONDS, dest="step", default=1.0, help=argparse.SUPPRESS)
     p.add_argument("--seed", type=int, dest="seed", default=0, help=argparse.SUPPRESS)
     p.add_argument(
         "--band",
         nargs=2,
-        type=float,
+        type=c.HERTZ,
         default=list(DEFAULT_BAND),
         metavar=("LO", "HI"),
         help="frequency band [Hz] of --compare-linear: the road realisation and the linear RMS "
