@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, cast
 
 import numpy as np
@@ -16,8 +16,10 @@ from aeroride.core.analysis import (
     circuit_responses,
     speeds_covering,
 )
+from aeroride.core.cache import DerivedCache
 from aeroride.core.conventions import DEFAULT_BAND, DEFAULT_RTOL, KPH, MAX_SPEEDS
 from aeroride.core.fullcar.car import CORNERS, FullCar
+from aeroride.core.fullcar.clearance import FullRideHeightStats, full_ride_height_statistics
 from aeroride.core.fullcar.equivalent import FullEquivalentResult, equivalent_linearisation
 from aeroride.core.fullcar.linear import FullLinearModel, FullModesResult, linearise
 from aeroride.core.fullcar.quasistatic import FullSweepResult, sweep
@@ -143,6 +145,9 @@ class FullAnalysisResult:
     linearisation: str = "tangent"  # "tangent" or "equivalent"
     equivalent: FullEquivalentResult | None = None  # the fixed point, in equivalent mode
     road_responses: tuple = ()  # ((road, FullResponseResult), ...) on the circuits' own roads
+    _cache: DerivedCache = field(
+        default_factory=DerivedCache, init=False, repr=False, compare=False
+    )
 
     @property
     def liftoff_probability(self) -> np.ndarray:
@@ -162,9 +167,27 @@ class FullAnalysisResult:
         return self.response.modes
 
     @property
+    def ride_height(self) -> FullRideHeightStats:
+        """Dynamic ride height above the road at each corner on the analysis road
+        (:func:`aeroride.core.fullcar.clearance.full_ride_height_statistics`, computed once)."""
+        return self._cache.get("ride_height", lambda: full_ride_height_statistics(self))
+
+    @property
+    def ride_height_rms(self) -> np.ndarray:
+        """RMS of the ride height above the road about its quasi-static mean [m] (n, 4);
+        NaN where the response is not valid."""
+        return self.ride_height.rms
+
+    @property
+    def ground_contact_probability(self) -> np.ndarray:
+        """P(ride height < ground clearance) per speed and corner [-] (n, 4), a Gaussian ride
+        height of :attr:`ride_height_rms` about the quasi-static one; NaN where not valid."""
+        return self.ride_height.ground_contact_probability
+
+    @property
     def warnings(self) -> tuple[str, ...]:
-        """The sweep's warnings, then the response's."""
-        return self.sweep.warnings + self.response.warnings
+        """The sweep's warnings, the response's, then the dynamic ride height's."""
+        return self.sweep.warnings + self.response.warnings + self.ride_height.warnings
 
 
 def analyze_full(

@@ -81,6 +81,25 @@ class FullLinearModel:
         """Speeds [km/h] (n,)."""
         return np.asarray(to_kph(self.sweep.speed))
 
+    def ride_height_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Output maps of the ride height above the road at the corners (FL, FR, RL, RR).
+
+        ``dh_c = z_s + x_c phi + y_c theta - u_c``: the body height above corner c (the rows of
+        :func:`aeroride.core.fullcar.model.body_points`) less the road under its tyre, the
+        full car's ``-(wheel travel + tyre deflection)``. The first seven states are ``q``
+        itself, so ``C = [P, 0]``, ``D = -I`` and ``E = 0``.
+
+        Returns
+        -------
+        (C (n, 4, 14), D (n, 4, 4), E (n, 4, 4))
+            [m/m] per speed, in the form of the contact-load rows ``(Cs, Ds, E)``.
+        """
+        n = self.speed.size
+        c = np.zeros((n, 4, 14))
+        c[:, :, :7] = model.body_points(self.sweep.full_car)
+        d = np.broadcast_to(-np.eye(4), (n, 4, 4)).copy()
+        return c, d, np.zeros((n, 4, 4))
+
     def to_control(self, i: int):
         """python-control ``StateSpace`` at speed index i (inputs FL, FR, RL, RR road)."""
         import control

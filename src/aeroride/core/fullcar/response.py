@@ -307,6 +307,7 @@ class FullResponseResult:
     valid: np.ndarray  # bool (n,) stable and off the ground
     warnings: tuple[str, ...] = ()
     road: object = None  # the road of one track as given (before the tyres' enveloping)
+    coherence: Coherence | None = None  # the coherency of the wheel paths it was computed with
 
     @property
     def speed(self) -> np.ndarray:
@@ -384,6 +385,7 @@ def full_response(
         valid=valid,
         warnings=_warnings(lin, md, var, valid),
         road=given,
+        coherence=coherence,
     )
 
 
