@@ -240,7 +240,7 @@ def full_car_dict(res) -> dict:
 
     from aeroride.core.fullcar.car import CORNERS
 
-    resp, r = res.response, res.rhpi
+    resp, r, rh = res.response, res.rhpi, res.ride_height
 
     def clean(a):
         return plain(np.ravel(a))  # a flat list, NaN and inf as None
@@ -258,6 +258,13 @@ def full_car_dict(res) -> dict:
             "rms_corner_N": [clean(row) for row in resp.rms_corner],
             "rms_axle_N": [clean(row) for row in resp.rms_axle],
             "modes": {n: clean(res.modes.frequency[:, j]) for j, n in enumerate(res.modes.names)},
+            # the dynamic ride height above the road per speed and corner (core/fullcar/clearance)
+            "ride_height_mm": [clean(row) for row in 1e3 * rh.mean],
+            "ride_height_rms_mm": [clean(row) for row in 1e3 * rh.rms],
+            "ride_height_min_3sigma_mm": [clean(row) for row in 1e3 * rh.min_ride_height],
+            "ground_contact_probability": [clean(row) for row in rh.ground_contact_probability],
+            "ground_clearance_mm": rh.ground_clearance * 1e3,
+            "ride_height_grid_change": rh.grid_change,
             "rhpi": {
                 circ.name: {
                     "corner": clean(r.corner[i]),

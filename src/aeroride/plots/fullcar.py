@@ -1,5 +1,5 @@
-"""Figures of the full car: contact-load RMS per corner, modes with roll and warp, and the
-seven-post rig (the four posts, their loads and the stepped-sine responses).
+"""Figures of the full car: contact-load RMS and dynamic ride height per corner, modes with roll
+and warp, and the seven-post rig (the four posts, their loads and the stepped-sine responses).
 
 Every function takes result objects of :mod:`aeroride.core.fullcar` (SI inside), draws in
 engineering units (mm, kN, N/mm, deg, Hz, km/h) and returns a
@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 
 from aeroride.plots.style import COLORS, FREQ_LABEL, GREY, SPEED_LABEL, new_figure, styled
 
-__all__ = ["corner_rms", "modes", "rig_sine_response", "rig_time_history"]
+__all__ = ["corner_rms", "modes", "ride_height", "rig_sine_response", "rig_time_history"]
 
 CORNER_SHORT = ("FL", "FR", "RL", "RR")
 CORNER_COLORS = (COLORS["front"], COLORS["front"], COLORS["rear"], COLORS["rear"])
@@ -61,6 +61,47 @@ def corner_rms(response, *, title: str = "") -> Figure:
     _legend(ax)
     for a in axes[:, 0]:
         a.set_ylim(bottom=0)
+    return fig
+
+
+@styled
+def ride_height(stats, *, title: str = "") -> Figure:
+    """Dynamic ride height above the road per corner vs speed: the quasi-static mean with a band
+    of +-1 RMS (front axle, then rear; left solid, right dashed), the ground clearance, and the
+    Gaussian probability of ground contact per corner (bottom).
+
+    ``stats`` is a :class:`~aeroride.core.fullcar.clearance.FullRideHeightStats`.
+    """
+    from aeroride.core.clearance import GROUND_CONTACT_WARNING
+
+    fig, axes = new_figure(3, 1, figsize=(10.0, 9.0), sharex=True)
+    v = stats.speed_kph
+    gap = stats.ground_clearance * 1e3
+    for row, axle in enumerate(("front", "rear")):
+        ax = axes[row, 0]
+        for i in (2 * row, 2 * row + 1):
+            mean, rms = stats.mean[:, i] * 1e3, stats.rms[:, i] * 1e3
+            col, ls = CORNER_COLORS[i], CORNER_STYLES[i]
+            ax.plot(v, mean, color=col, ls=ls, lw=1.5, label=f"{CORNER_SHORT[i]} mean")
+            ax.plot(v, mean - rms, color=col, ls=ls, lw=0.8, alpha=0.8)
+            ax.plot(v, mean + rms, color=col, ls=ls, lw=0.8, alpha=0.8)
+            band = f"{CORNER_SHORT[i]} +- 1 RMS (thin)"
+            ax.fill_between(v, mean - rms, mean + rms, color=col, alpha=0.10 if i % 2 else 0.18,
+                            lw=0, label=band)  # fmt: skip
+        ax.axhline(gap, color=GREY, ls=":", lw=1.2, label="ground clearance")
+        ax.set_ylabel(f"{axle.capitalize()} ride height\nabove the road [mm]")
+        _legend(ax)
+    axes[0, 0].set_title(
+        title or "Dynamic ride height per corner: quasi-static mean +- RMS on the road",
+        loc="left", fontsize=10,
+    )  # fmt: skip
+    ax = axes[2, 0]
+    _corners(ax, v, np.nan_to_num(stats.ground_contact_probability), 100.0, lw=1.5)
+    ax.axhline(100 * GROUND_CONTACT_WARNING, color=GREY, ls=":", lw=1.2, label="warning (1 %)")
+    ax.set_ylabel("P(ground contact)\nper corner [%]")
+    ax.set_ylim(bottom=0)
+    ax.set_xlabel(SPEED_LABEL)
+    _legend(ax)
     return fig
 
 

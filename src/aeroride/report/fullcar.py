@@ -1,12 +1,13 @@
-"""The full car's report: its analysis (RHPI and contact-load RMS per corner and axle, modes with
-roll and warp) and, when given, its seven-post rig test, as one self-contained HTML page with
-every figure as PNG and SVG and the results as JSON.
+"""The full car's report: its analysis (RHPI and contact-load RMS per corner and axle, the
+dynamic ride height and ground contact per corner, modes with roll and warp) and, when given,
+its seven-post rig test, as one self-contained HTML page with every figure as PNG and SVG and
+the results as JSON.
 
 ``write_full_report(result, out_dir, rig=None)`` writes through
 :class:`aeroride.io.outputs.OutputDir` as the half car's report does (all files or none; a
 folder that holds no previous report is refused unless ``force``). Files: ``report.html``,
-``analysis.json``, ``corner_rms.png/.svg``, ``modes.png/.svg`` and with a rig test
-``rig_indexes.json``, ``rig_<run>.png/.svg`` for its road and kerb runs and
+``analysis.json``, ``corner_rms.png/.svg``, ``ride_height.png/.svg``, ``modes.png/.svg`` and
+with a rig test ``rig_indexes.json``, ``rig_<run>.png/.svg`` for its road and kerb runs and
 ``rig_sine_response.png/.svg``.
 """
 
@@ -32,6 +33,10 @@ SHORT = ("FL", "FR", "RL", "RR")
 CAPTIONS = {
     "corner_rms": "Contact-load RMS per corner (left solid, right dashed) and per axle "
     "(left + right loads, the half car's) against speed, on the analysis road.",
+    "ride_height": "Dynamic ride height above the road per corner against speed: the "
+    "quasi-static mean with a band of +-1 RMS on the analysis road (left solid, right dashed), "
+    "the ground clearance (dotted), and the Gaussian probability that the floor touches the "
+    "ground at each corner.",
     "modes": "Natural frequencies of the seven modes against speed (roll; the wheel tramps in "
     "anti-phase make the warp of the wheels), and the roll and warp stiffness.",
     "rig_road": "Seven-post rig, road run: the four posts, the ride heights above them, the "
@@ -51,6 +56,7 @@ def analysis_dict(res) -> dict:
 def _figures(res, rig) -> dict:
     figs = {
         "corner_rms": pf.corner_rms(res.response),
+        "ride_height": pf.ride_height(res.ride_height),
         "modes": pf.modes(res.modes, res.linear),
     }
     if rig is not None:
@@ -106,6 +112,29 @@ def _rhpi_t_table(res) -> str:
     return intro + _table(header, rows, [None, None] + ["num"] * 7)
 
 
+def _ride_height_table(res) -> str:
+    """Per speed and corner: the ride height's mean +- RMS [mm] and P(ground contact) [%]."""
+    rh = res.ride_height
+    header = ["speed [km/h]", *(f"{s} mean &plusmn; RMS [mm]" for s in SHORT),
+              *(f"P(ground contact) {s} [%]" for s in SHORT)]  # fmt: skip
+    rows = []
+    for k, v in enumerate(rh.speed_kph):
+        cells = [_num(v, ".0f")]
+        for i in range(4):
+            mean, rms = 1e3 * rh.mean[k, i], 1e3 * rh.rms[k, i]
+            shown = _num(mean, ".1f")
+            cells.append(shown if not np.isfinite(rms) else f"{shown} &plusmn; {_num(rms, '.2f')}")
+        cells += [_num(100 * p, ".1f") for p in rh.ground_contact_probability[k]]
+        rows.append(cells)
+    note = (
+        "<p>The ride height above the road under each tyre: its quasi-static mean, its RMS on "
+        "the analysis road (both tracks, with their coherency) and the probability that it "
+        f"reaches the {_e(f'{rh.ground_clearance * 1e3:.1f}')} mm ground clearance (a Gaussian "
+        "ride height; a warning from 1 %). A dash: no valid response at that speed.</p>"
+    )
+    return _table(header, rows, [None] + ["num"] * 8) + note
+
+
 def _rig_table(rig) -> str:
     from aeroride.core.fullcar.rig_indexes import FULL_UNITS
     from aeroride.io.rig_export import engineering_value
@@ -145,8 +174,11 @@ def render_html(res, pngs: dict, rig=None, notes=()) -> str:
     if res.rhpi.circuits:
         body += '<h2 id="rhpi_t">Time-weighted RHPI_t on each circuit\'s own road</h2>'
         body += _rhpi_t_table(res)
+    body += '<h2 id="ride_height">Dynamic ride height and ground contact per corner</h2>'
+    body += _ride_height_table(res)
     body += "".join(analysis)
     nav = [("rhpi", "RHPI")] + ([("rhpi_t", "RHPI_t")] if res.rhpi.circuits else [])
+    nav += [("ride_height", "Ride height")]
     nav += [("rig", "Seven-post rig")] if rig is not None else []
     if rig is not None:
         body += f'<h2 id="rig">Seven-post rig at {rig.indexes.speed * 3.6:.0f} km/h</h2>'
