@@ -11,7 +11,9 @@ References from outside the optimiser:
 - With identical left and right tracks (coherence 1) a symmetric full car moves in heave and
   pitch only and each axle is the half car's (two corners summed): the full car's optimum of a
   half-car key is the half car's, found through a different model (the seven-coordinate full
-  car against the four-coordinate half car). With the default isotropic coherency the tracks
+  car against the four-coordinate half car), and so are its platform limits: clearance and
+  ground contact (the corners' ride heights), body damping, bump-stop contact speeds, and the
+  stability index. With the default isotropic coherency the tracks
   differ and the two are not expected to agree.
 """
 
@@ -27,7 +29,6 @@ from aeroride.cli.main import main
 from aeroride.core.fullcar import analyze_full
 from aeroride.core.optimise import Constraint, Problem, Variable, optimise
 from aeroride.core.rhpi import Circuit
-from aeroride.errors import InputError
 from aeroride.io.fullcar import (
     example_full_car_path,
     full_setup_builder,
@@ -108,9 +109,15 @@ def test_symmetric_full_car_on_coherent_tracks_has_the_half_cars_optimum():
     half = optimise(_problem(SetupBuilder(half_car, kinds), full=False), popsize=5, maxiter=4)
     fb, hb = full.history[full.best], half.history[half.best]
     assert fb.levels == pytest.approx(hb.levels, rel=1e-9)
-    for name in ("rhpi", "rhpi_front", "rhpi_rear", "rhpi_t", "downforce"):
+    for name in ("rhpi", "rhpi_front", "rhpi_rear", "rhpi_t", "downforce", "stability",
+                 "combined"):  # fmt: skip
         assert fb.objectives[name] == pytest.approx(hb.objectives[name], rel=1e-9)
-    assert fb.metrics["balance_shift"] == pytest.approx(hb.metrics["balance_shift"], rel=1e-9)
+    # the platform limits: the corners' ride heights (left = right) are the axles' of the half
+    # car, its body modes (heave, pitch) the half car's, its bump stops touch at the same speed
+    for name in ("balance_shift", "clearance", "ground_contact", "damping", "bump_stop_front",
+                 "bump_stop_rear"):  # fmt: skip
+        assert fb.metrics[name] == pytest.approx(hb.metrics[name], rel=1e-9, abs=1e-12), name
+    assert math.isfinite(fb.metrics["bump_stop_rear"]) and fb.metrics["ground_contact"] > 0
     # the gap matters (the rear bump stop touches inside the window): not a flat objective
     values = [e.objectives["rhpi"] for e in full.history]
     assert max(values) > 1.01 * min(values)
@@ -127,40 +134,37 @@ def test_corner_override_is_varied(tmp_path):
     assert not math.isclose(res.rhpi.corner[0, 0], ref.rhpi.corner[0, 0], rel_tol=1e-6)
 
 
-@pytest.mark.parametrize(
-    ("extra", "words"),
-    [
-        (("--constraint", "clearance>=5"), "constraint 'clearance': not computed for a full car"),
-        (("--constraint", "ground_contact<=0.01"), "constraint 'ground_contact'"),
-        (("--objective", "stability"), "objective 'stability': not computed for a full car"),
-    ],
-)
-def test_full_car_refuses_what_it_cannot_compute(tmp_path, capsys, extra, words):
-    code = _run(tmp_path, "--vary", "front.anti_roll_bar=40 N/mm:80 N/mm", *extra)
-    err = capsys.readouterr().err.strip()
-    assert code != 0
-    assert words in err and len(err.splitlines()) == 1
-    assert not (tmp_path / "out").exists()
+def test_full_car_takes_the_platform_limits(tmp_path):
+    # the clearance and ground-contact limits of the four corners and the stability objective,
+    # refused before the full car had ride-height statistics
+    extra = ("--constraint", "clearance>=-100", "--constraint", "ground_contact<=1",
+             "--objective", "rhpi", "--objective", "stability")  # fmt: skip
+    assert _run(tmp_path, "--vary", "front.anti_roll_bar=40 N/mm:80 N/mm", *extra) == 0
+    data = json.loads((tmp_path / "out" / "optimise.json").read_text())
+    best = data["best"]
+    full = load_full_car(tmp_path / "out" / "best.toml")
+    speeds = np.array(data["analysis"]["speeds_kph"]) * KPH
+    res = analyze_full(full, CIRCUIT, speeds=speeds)
+    rh = res.ride_height  # the whole grid's statistics, against the optimiser's top speed
+    k = int(np.argmin(np.abs(speeds - 220 * KPH)))  # the window's top speed is a grid speed
+    gap = full.car.ground_clearance
+    assert best["metrics"]["clearance"] == pytest.approx((rh.mean[k] - gap).min(), rel=1e-9)
+    p = rh.ground_contact_probability[k].max()
+    assert best["metrics"]["ground_contact"] == pytest.approx(p, rel=1e-9)
+    assert math.isfinite(best["objectives"]["stability"])
 
 
-def test_problem_refuses_a_clearance_constraint_for_a_full_car():
+def test_problem_takes_a_clearance_constraint_for_a_full_car():
     make = full_setup_builder(FULL, (("front.anti_roll_bar", "set", "N/mm"),))
-    with pytest.raises(InputError, match="clearance"):
-        Problem(
+    for metric in ("clearance", "cz"):
+        ok = Problem(
             make,
             (Variable("front.anti_roll_bar", 40.0, 80.0),),
             CIRCUIT,
-            constraints=(Constraint("clearance", low=0.005),),
+            constraints=(Constraint(metric, low=0.005),),
             full_car=True,
         )
-    ok = Problem(
-        make,
-        (Variable("front.anti_roll_bar", 40.0, 80.0),),
-        CIRCUIT,
-        constraints=(Constraint("cz", low=3.0),),
-        full_car=True,
-    )
-    assert ok.full_car
+        assert ok.full_car
 
 
 def test_coherence_is_refused_for_a_half_car(tmp_path, capsys):

@@ -26,6 +26,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 
@@ -221,13 +222,16 @@ class Problem:
         return speeds_for_margin(self.circuits, v)
 
 
-FULL_CAR_OBJECTIVES = ("rhpi", "rhpi_front", "rhpi_rear", "rhpi_t", "downforce", "rhpi_corner")
-"""The objectives a full car's analysis gives (its modes have no stability index yet).
-``rhpi_corner`` is the one an anti-roll bar moves on a symmetric car in the tangent model: the
-axle loads (left plus right) are the symmetric part of the response, which roll does not enter."""
-FULL_CAR_METRICS = ("balance_shift", "cz")
-"""The constraint metrics a full car's analysis gives: its sweep has no ride-height RMS (so no
-clearance or ground contact), no body damping ratios and no bump-stop contact speeds yet."""
+FULL_CAR_OBJECTIVES = tuple(OBJECTIVES)
+"""The objectives a full car's analysis gives: every one. ``rhpi_corner`` is the one an anti-roll
+bar moves on a symmetric car in the tangent model: the axle loads (left plus right) are the
+symmetric part of the response, which roll does not enter. ``stability`` (and ``combined``) is
+the half car's index on the full car's heave and pitch modes."""
+FULL_CAR_METRICS = tuple(METRICS)
+"""The constraint metrics a full car's analysis gives: every one. ``clearance`` and
+``ground_contact`` over the four corners (:mod:`aeroride.core.fullcar.clearance`), ``damping``
+the heave and pitch modes' (as the half car's), the bump-stop speeds either corner's of the axle
+(:func:`aeroride.core.fullcar.quasistatic.bump_stop_contact_speed`)."""
 
 
 def _refuse_for_full_car(problem: Problem) -> None:
@@ -239,7 +243,7 @@ def _refuse_for_full_car(problem: Problem) -> None:
                 + ", ".join(FULL_CAR_OBJECTIVES)
             )
     for k in problem.constraints:
-        if k.metric not in FULL_CAR_METRICS:  # the full car has no ride-height statistics
+        if k.metric not in FULL_CAR_METRICS:
             raise InputError(
                 f"constraint {k.metric!r}: not computed for a full car (its analysis has no "
                 f"{METRICS[k.metric][0]}); expected one of {', '.join(FULL_CAR_METRICS)}"
@@ -410,9 +414,13 @@ def evaluate(problem: Problem, levels: Sequence[float]) -> Evaluation:
 
 def _full_circuit_values(problem: Problem, res) -> dict:
     """Per circuit of a full car's analysis: the axles' RHPI, the car's (the mean of the
-    axles', as the half car's ``rhpi``), its RHPI_t on the circuit's road, the balance shift."""
+    axles', as the half car's ``rhpi``), its RHPI_t on the circuit's road, the balance shift,
+    and the half car's stability index and smallest body damping ratio on the full car's heave
+    and pitch modes (:data:`aeroride.core.stability.BODY_MODES`: the first two of both)."""
     r, sw = res.rhpi, res.sweep
     v = sw.speed
+    md = cast(Any, res.modes)  # a FullModesResult has the ModesResult fields these read
+    zb = body_damping(md)
     total = sw.axle_downforce.sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         bal = np.where(total > 0, sw.axle_downforce[:, 0] / total, np.nan)
@@ -428,8 +436,37 @@ def _full_circuit_values(problem: Problem, res) -> dict:
             "rhpi_t": float(np.asarray(r.car_t)[i]),
             "rhpi_corner": float(r.corner[i].mean()),
             "balance_shift": float(b.max() - b.min()) if b.size else 0.0,
+            "stability": stability_index(md, c).index,
+            "damping": float(zb[speed_weights(c, v) > 0].min()),
         }
     return out
+
+
+def _full_platform(problem: Problem, res) -> dict[str, float]:
+    """Clearance and ground-contact probability at the circuits' top speeds over the four
+    corners, as the half car's :func:`_ground_contact` per axle (the RMS of
+    :func:`aeroride.core.fullcar.clearance.full_ride_height_rms_at` at the grid speed nearest
+    the top speed on the circuit's road, the corner means interpolated at it), and the
+    bump-stop contact speeds of the axles (inf: none)."""
+    from aeroride.core.fullcar.clearance import full_ride_height_rms_at
+    from aeroride.core.fullcar.quasistatic import bump_stop_contact_speed
+
+    sw = res.sweep
+    v = sw.speed
+    tops = np.array([circuit_span(c)[1] for c in problem.circuits])
+    rms = full_ride_height_rms_at(
+        res, [_grid_index(v, t) for t in tops], [c.road for c in problem.circuits]
+    )
+    mean = np.stack([np.interp(tops, v, sw.ride_height[:, j]) for j in range(4)], axis=1)
+    gap = float(sw.full_car.car.ground_clearance)
+    prob = np.where(mean <= gap, 1.0, contact_probability(mean, rms, gap))
+    bf, br = (math.inf if x is None else float(x) for x in bump_stop_contact_speed(sw))
+    return {
+        "clearance": float((mean - gap).min()),
+        "ground_contact": float(prob.max()),
+        "bump_stop_front": bf,
+        "bump_stop_rear": br,
+    }
 
 
 def _full_cz(problem: Problem, res) -> float:
@@ -462,16 +499,27 @@ def _evaluate_full(problem: Problem, levels: tuple[float, ...]) -> Evaluation:
         )
         per = _full_circuit_values(problem, res)
         cz = _full_cz(problem, res)
+        platform = _full_platform(problem, res)
     except (AeroRideError, np.linalg.LinAlgError, FloatingPointError) as err:
         return _failed(levels, str(err) or type(err).__name__, tuple(OBJECTIVES))
     names = [c.name for c in problem.circuits]
     mix = {
         k: float(sum(wi * per[n][k] for wi, n in zip(problem.weights, names, strict=True)))
-        for k in ("rhpi", "rhpi_front", "rhpi_rear", "rhpi_t", "rhpi_corner")
+        for k in ("rhpi", "rhpi_front", "rhpi_rear", "rhpi_t", "rhpi_corner", "stability")
     }
     metrics = {m: math.nan for m in METRICS}
-    metrics.update(cz=cz, balance_shift=max(per[n]["balance_shift"] for n in names))
-    objectives = {**mix, "downforce": cz, "stability": math.nan, "combined": math.nan}
+    metrics.update(platform)
+    metrics.update(
+        cz=cz,
+        balance_shift=max(per[n]["balance_shift"] for n in names),
+        damping=min(per[n]["damping"] for n in names),
+    )
+    ref = problem.rhpi_ref if problem.rhpi_ref else mix["rhpi"]
+    objectives = {
+        **mix,
+        "downforce": cz,
+        "combined": combined_index(mix["rhpi"], ref, mix["stability"]),
+    }
     return Evaluation(levels=levels, objectives=objectives, metrics=metrics, per_circuit=per)
 
 

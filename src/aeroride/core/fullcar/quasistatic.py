@@ -200,3 +200,55 @@ def sweep(full: FullCar, speeds=None) -> FullSweepResult:
         grounded=grounded,
         warnings=tuple(warnings),
     )
+
+
+def _engagement(full: FullCar, s) -> np.ndarray:
+    """Largest bump-stop compression [m] (negative: open) of each axle (..., 2) at wheel travels
+    ``s`` (..., 4): its corner springs' (``MR * s_c - gap``) and its heave elements' on the
+    axle's mean travel; -inf for an axle without a bump stop."""
+    s = np.asarray(s, dtype=float)
+    mean = 0.5 * (s @ model._PAIR.T)
+    out = np.full((*s.shape[:-1], 2), -np.inf)
+    for i in range(2):
+        for c in (2 * i, 2 * i + 1):
+            for e in full.corners[c]:
+                if e.bump_stop is not None:
+                    out[..., i] = np.maximum(
+                        out[..., i], e.motion_ratio * s[..., c] - e.bump_stop_gap
+                    )
+        for e in full.heave_elements[i]:
+            if e.bump_stop is not None:
+                out[..., i] = np.maximum(
+                    out[..., i], e.motion_ratio * mean[..., i] - e.bump_stop_gap
+                )
+    return out
+
+
+def bump_stop_contact_speed(sw: FullSweepResult) -> tuple[float | None, float | None]:
+    """First speed [m/s] at which a bump stop of each axle (front, rear) touches; None: never.
+
+    As the half car's sweep (:mod:`aeroride.core.quasistatic`): the grid interval where the
+    engagement first turns positive is resolved on 33 speeds by the equilibrium (started from
+    the grid states interpolated), then interpolated linearly; the first grid speed if a stop
+    touches there. Either corner of an axle, or its heave element, counts.
+    """
+    full, v = sw.full_car, sw.speed
+    grid = _engagement(full, sw.wheel_travel)
+    out: list[float | None] = []
+    for i in range(2):
+        idx = np.flatnonzero(grid[:, i] > 0.0)
+        if idx.size == 0:
+            out.append(None)
+            continue
+        if idx[0] == 0:
+            out.append(float(v[0]))
+            continue
+        fine = np.linspace(v[idx[0] - 1], v[idx[0]], 33)
+        q0 = np.stack([np.interp(fine, v, sw.q[:, j]) for j in range(7)], axis=1)
+        q, _, _ = solve_equilibrium(full, fine, initial=q0)
+        y = _engagement(full, q @ model.travel_map(full).T)[:, i]
+        k = max(int(np.argmax(y > 0.0)), 1)
+        lo, hi, y_lo, y_hi = fine[k - 1], fine[k], y[k - 1], y[k]
+        ok = np.isfinite(y_lo) and np.isfinite(y_hi) and y_hi != y_lo
+        out.append(float(lo + (hi - lo) * (-y_lo) / (y_hi - y_lo)) if ok else float(hi))
+    return out[0], out[1]
