@@ -189,7 +189,8 @@ def test_ground_contact_is_the_gaussian_tail_and_warns_per_corner(car):
     above = out.ground_contact_probability.max(axis=0) > 0.01
     names = ("front left", "front right", "rear left", "rear right")
     warned = [w for w in res.warnings if "ground-contact probability" in w]
-    assert [w.split(" ground-contact")[0] for w in warned] == [n for n, a in zip(names, above) if a]
+    expected = [n for n, a in zip(names, above, strict=True) if a]
+    assert [w.split(" ground-contact")[0] for w in warned] == expected
     fl = warned[0]
     assert fl.startswith("front left ground-contact probability above 1% at 150 km/h")
     assert "up to 2.3% at 150 km/h" in fl and f"{gap * 1e3:.1f} mm ground clearance" in fl
