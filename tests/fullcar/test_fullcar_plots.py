@@ -104,6 +104,19 @@ def test_full_car_analysis_figures_have_corners_roll_and_warp():
     labels = [ln.get_label() for ln in fig.axes[0].get_lines()]
     assert "roll" in labels and "front wheel tramp" in labels
     assert any("warp" in ln.get_label() for ax in fig.axes[1:] for ln in ax.get_lines())
+    # the ride height: mean and +-RMS per corner with the ground, then P(ground contact)
+    from aeroride.core.fullcar.clearance import full_ride_height_statistics
+
+    rh = full_ride_height_statistics(resp)
+    fig = pf.ride_height(rh)
+    front = {ln.get_label(): ln for ln in fig.axes[0].get_lines()}
+    assert {"FL mean", "FR mean", "ground clearance"} <= set(front)
+    np.testing.assert_allclose(front["FL mean"].get_ydata(), 1e3 * rh.mean[:, 0])
+    lower = fig.axes[0].get_lines()[1].get_ydata()  # the band's lower edge: mean - RMS
+    np.testing.assert_allclose(lower, 1e3 * (rh.mean[:, 0] - rh.rms[:, 0]))
+    assert [ln.get_label() for ln in fig.axes[2].get_lines()][:4] == ["FL", "FR", "RL", "RR"]
+    p = fig.axes[2].get_lines()[2].get_ydata()
+    np.testing.assert_allclose(p, 100 * np.nan_to_num(rh.ground_contact_probability[:, 2]))
 
 
 def test_report_with_a_full_car_file_writes_the_page_and_figures(tmp_path):
@@ -117,7 +130,7 @@ def test_report_with_a_full_car_file_writes_the_page_and_figures(tmp_path):
         fullcar.add_report_arguments(rp)
     out = tmp_path / "rep"
     argv = ["report", str(example_full_car_path()), "--out", str(out), "--circuit", "2",
-            "--speeds", "0:240:40"]  # fmt: skip
+            "--speeds", "0:240:40", "--clearance", "2 mm"]  # fmt: skip
     args = parser.parse_args(argv)
     assert fullcar.run_report(args) == 0
     page = (out / "report.html").read_text()
@@ -125,3 +138,15 @@ def test_report_with_a_full_car_file_writes_the_page_and_figures(tmp_path):
     assert (out / "modes.png").read_bytes().startswith(PNG)
     doc = json.loads((out / "analysis.json").read_text())
     assert len(doc["rms_corner_N"][0]) == 4 and "roll" in doc["modes"]
+    # the dynamic ride height: its table, figure and keys (per speed, four corners)
+    assert "ride_height.png" in page and "P(ground contact) FL [%]" in page
+    assert (out / "ride_height.png").read_bytes().startswith(PNG)
+    for key in ("ride_height_mm", "ride_height_rms_mm", "ride_height_min_3sigma_mm",
+                "ground_contact_probability"):  # fmt: skip
+        assert len(doc[key]) == len(doc["speed_kph"]) and len(doc[key][-1]) == 4, key
+    # --clearance is the car's chassis.ground_clearance for this page (the file has 0 mm)
+    assert doc["ground_clearance_mm"] == pytest.approx(2.0, rel=1e-12)
+    assert doc["ride_height_mm"][0] == pytest.approx([25, 25, 50, 50], rel=1e-12)
+    assert "2.0 mm ground clearance" in page
+    mean, rms = np.array(doc["ride_height_mm"][-1]), np.array(doc["ride_height_rms_mm"][-1])
+    np.testing.assert_allclose(doc["ride_height_min_3sigma_mm"][-1], mean - 3 * rms)

@@ -7,6 +7,8 @@ isotropic road's coherency unless ``--coherence`` gives a constant one.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from aeroride.cli import _common as c
@@ -470,13 +472,16 @@ def run_report(args) -> int:
     ``--rig-speed`` also its seven-post rig test at that speed (road, sines, kerb)."""
     from pathlib import Path
 
-    from aeroride.cli._options import linearisation_from_args
+    from aeroride.cli._options import clearance_from_args, linearisation_from_args
     from aeroride.core.fullcar.rig_indexes import full_rig_test
     from aeroride.io.outputs import OutputDir
     from aeroride.report.fullcar import COMMAND, write_full_report
 
+    gap = clearance_from_args(args)  # a bad --clearance fails before anything is done
     OutputDir(args.out, COMMAND, force=args.force).check()  # before the analysis, not after
     full = load_full_car(args.car)
+    if gap is not None:  # the ground clearance the page's ground-contact figures judge
+        full = dataclasses.replace(full, car=dataclasses.replace(full.car, ground_clearance=gap))
     circuits = c.circuits_from_args(args)
     road, _ = c.road_from_args(args)
     band = c.band_from_args(args)
