@@ -389,6 +389,11 @@ def test_symmetric_equivalent_is_the_half_cars(car, full, half_car_without_mean_
     np.testing.assert_allclose(eq.travel_rms[:, [1, 3]], heq.travel_rms, rtol=tol)
     np.testing.assert_allclose(eq.liftoff_probability[:, [0, 2]], heq.liftoff_probability,
                                rtol=tol, atol=1e-6)  # fmt: skip
+    # the dynamic ride height of the equivalent model, per corner the half car's axle's
+    rh, hrh = res.ride_height, half.ride_height
+    assert rh.linearisation == "equivalent"
+    np.testing.assert_allclose(rh.mean[:, [1, 3]], hrh.mean, rtol=1e-12)
+    np.testing.assert_allclose(rh.rms[:, [0, 2]], hrh.rms, rtol=tol)
     # and the tangent model is not the answer: the linearisation matters here
     tangent = analyze_full(full, (), speeds=speeds, coherence=1.0)
     assert np.abs(tangent.response.rms_axle / res.response.rms_axle - 1).max() > 0.05

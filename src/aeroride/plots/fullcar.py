@@ -85,7 +85,7 @@ def ride_height(stats, *, title: str = "") -> Figure:
             ax.plot(v, mean, color=col, ls=ls, lw=1.5, label=f"{CORNER_SHORT[i]} mean")
             ax.plot(v, mean - rms, color=col, ls=ls, lw=0.8, alpha=0.8)
             ax.plot(v, mean + rms, color=col, ls=ls, lw=0.8, alpha=0.8)
-            band = f"{CORNER_SHORT[i]} +- 1 RMS (thin)"
+            band = f"{CORNER_SHORT[i]} +- 1 RMS"
             ax.fill_between(v, mean - rms, mean + rms, color=col, alpha=0.10 if i % 2 else 0.18,
                             lw=0, label=band)  # fmt: skip
         ax.axhline(gap, color=GREY, ls=":", lw=1.2, label="ground clearance")

@@ -42,7 +42,7 @@ from aeroride.core.fullcar.response import (
     input_coherency,
 )
 from aeroride.core.response import road_psd, simpson_weights
-from aeroride.core.road import EnvelopedRoad
+from aeroride.core.road import EnvelopedRoad, Road
 from aeroride.errors import InputError
 
 __all__ = [
@@ -273,14 +273,28 @@ def _response_on(result, road):
     return None
 
 
+def _level_ratio(base, road) -> float | None:
+    """``road``'s PSD over ``base``'s when it is the same ISO power law at another level (the
+    same waviness and ``n0``): every filter being linear and level-free, the ride-height
+    variance scales by it exactly. None otherwise."""
+    if road is base:
+        return 1.0
+    if not (isinstance(road, Road) and isinstance(base, Road)):
+        return None
+    if road.waviness != base.waviness or road.n0 != base.n0 or not base.level > 0:
+        return None
+    return road.level / base.level
+
+
 def full_ride_height_rms_at(result, index, roads=None) -> np.ndarray:
     """RMS of the ride height above the road [m] (m, 4) at chosen speeds, each on its own road.
 
     The model of :func:`full_ride_height_statistics` at a few speeds: what the optimiser needs
     at each circuit's top speed on the circuit's road. A road the analysis has a response on
     (``FullAnalysisResult.road_responses``) uses that response's linear model (the equivalent
-    model's rates on that road); any other the analysis model. The grid is the analysis
-    response's converged one; NaN where the response is not valid.
+    model's rates on that road); any other the analysis model. On the analysis model an ISO
+    road of the analysis road's shape is an exact rescaling (one integral serves them all).
+    The grid is the analysis response's converged one; NaN where the response is not valid.
     """
     base = getattr(result, "response", result)
     checks.instance(base, FullResponseResult, "full_ride_height_rms_at()", "a FullAnalysisResult")
@@ -290,14 +304,23 @@ def full_ride_height_rms_at(result, index, roads=None) -> np.ndarray:
     roads = [None] * idx.size if roads is None else list(roads)
     if len(roads) != idx.size:
         raise InputError("full_ride_height_rms_at(): give one road (or None) per speed index")
-    freq = np.linspace(*base.band, base.frequency_points)
-    weights = simpson_weights(freq)[None, :]
-    rms = np.full((idx.size, 4), np.nan)
+    groups: dict = {}  # key -> (response, road, [(position, speed index, variance scale)])
     for j, (k, road) in enumerate(zip(idx, roads, strict=True)):
         road = base.road if road is None else road
         resp = _response_on(result, road) or base
-        if resp.valid[k]:
-            lin = _speed_rows(resp.linear, np.array([k]))
-            var = _sums(lin, road, base.coherence, freq, weights)[0, 0]
-            rms[j] = np.sqrt(np.maximum(var, 0.0))
+        ratio = _level_ratio(base.road, road) if resp.linear is base.linear else None
+        if ratio is not None:
+            resp, road = base, base.road
+        key = (id(resp.linear), id(road))
+        groups.setdefault(key, (resp, road, []))[2].append((j, int(k), ratio or 1.0))
+    freq = np.linspace(*base.band, base.frequency_points)
+    weights = simpson_weights(freq)[None, :]
+    rms = np.full((idx.size, 4), np.nan)
+    for resp, road, members in groups.values():
+        rows = np.unique([k for _, k, _ in members])
+        lin = _speed_rows(resp.linear, rows)
+        var = _sums(lin, road, base.coherence, freq, weights)[:, 0]
+        for j, k, scale in members:
+            if resp.valid[k]:
+                rms[j] = np.sqrt(np.maximum(scale * var[np.searchsorted(rows, k)], 0.0))
     return rms

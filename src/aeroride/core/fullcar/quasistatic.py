@@ -229,26 +229,30 @@ def bump_stop_contact_speed(sw: FullSweepResult) -> tuple[float | None, float | 
 
     As the half car's sweep (:mod:`aeroride.core.quasistatic`): the grid interval where the
     engagement first turns positive is resolved on 33 speeds by the equilibrium (started from
-    the grid states interpolated), then interpolated linearly; the first grid speed if a stop
-    touches there. Either corner of an axle, or its heave element, counts.
+    the grid states interpolated; both axles' brackets in one solve), then interpolated
+    linearly; the first grid speed if a stop touches there. Either corner of an axle, or its
+    heave element, counts.
     """
     full, v = sw.full_car, sw.speed
     grid = _engagement(full, sw.wheel_travel)
-    out: list[float | None] = []
+    out: list[float | None] = [None, None]
+    brackets = []
     for i in range(2):
         idx = np.flatnonzero(grid[:, i] > 0.0)
-        if idx.size == 0:
-            out.append(None)
-            continue
-        if idx[0] == 0:
-            out.append(float(v[0]))
-            continue
-        fine = np.linspace(v[idx[0] - 1], v[idx[0]], 33)
-        q0 = np.stack([np.interp(fine, v, sw.q[:, j]) for j in range(7)], axis=1)
-        q, _, _ = solve_equilibrium(full, fine, initial=q0)
-        y = _engagement(full, q @ model.travel_map(full).T)[:, i]
+        if idx.size and idx[0] == 0:
+            out[i] = float(v[0])
+        elif idx.size:
+            brackets.append((i, np.linspace(v[idx[0] - 1], v[idx[0]], 33)))
+    if not brackets:
+        return out[0], out[1]
+    fine = np.concatenate([b for _, b in brackets])
+    q0 = np.stack([np.interp(fine, v, sw.q[:, j]) for j in range(7)], axis=1)
+    q, _, _ = solve_equilibrium(full, fine, initial=q0)
+    y_all = _engagement(full, q @ model.travel_map(full).T)
+    for j, (i, speeds) in enumerate(brackets):
+        y = y_all[33 * j : 33 * (j + 1), i]
         k = max(int(np.argmax(y > 0.0)), 1)
-        lo, hi, y_lo, y_hi = fine[k - 1], fine[k], y[k - 1], y[k]
+        lo, hi, y_lo, y_hi = speeds[k - 1], speeds[k], y[k - 1], y[k]
         ok = np.isfinite(y_lo) and np.isfinite(y_hi) and y_hi != y_lo
-        out.append(float(lo + (hi - lo) * (-y_lo) / (y_hi - y_lo)) if ok else float(hi))
+        out[i] = float(lo + (hi - lo) * (-y_lo) / (y_hi - y_lo)) if ok else float(hi)
     return out[0], out[1]
