@@ -133,6 +133,12 @@ def _gains(lin: FullLinearModel, lengths: np.ndarray, freq: np.ndarray) -> np.nd
     return g[:, :, [0, 0, 1, 1]] * moving[:, None, None]
 
 
+def _converged_grid(resp: FullResponseResult) -> np.ndarray:
+    """The response's converged uniform grid [Hz] (its band on ``frequency_points`` points)."""
+    lo, hi = (float(x) for x in resp.band)
+    return np.linspace(lo, hi, int(resp.frequency_points))
+
+
 def _direct_sums(lin: FullLinearModel, road, coh, freq, weights, lengths) -> np.ndarray:
     """(n, nw, 4) weighted sums of the ride heights' PSD, FRF by FRF: ``H = P Hq g - I``."""
     c, _, _ = lin.ride_height_rows()
@@ -211,7 +217,7 @@ def full_ride_height_statistics(result) -> FullRideHeightStats:
         "a FullAnalysisResult or FullResponseResult",
     )
     lin, sw = resp.linear, resp.linear.sweep
-    freq = np.linspace(*resp.band, resp.frequency_points)
+    freq = _converged_grid(resp)
     weights = [simpson_weights(freq)]
     coarse = freq.size >= 5 and (freq.size - 1) % 4 == 0
     if coarse:
@@ -313,7 +319,7 @@ def full_ride_height_rms_at(result, index, roads=None) -> np.ndarray:
             resp, road = base, base.road
         key = (id(resp.linear), id(road))
         groups.setdefault(key, (resp, road, []))[2].append((j, int(k), ratio or 1.0))
-    freq = np.linspace(*base.band, base.frequency_points)
+    freq = _converged_grid(base)
     weights = simpson_weights(freq)[None, :]
     rms = np.full((idx.size, 4), np.nan)
     for resp, road, members in groups.values():
