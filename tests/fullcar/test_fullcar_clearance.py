@@ -187,6 +187,7 @@ def test_ground_contact_is_the_gaussian_tail_and_warns_per_corner(car):
     np.testing.assert_allclose(out.ground_contact_probability, tail, rtol=1e-9)
     # a warning for each corner above 1 %, naming it, the speeds and the largest probability
     above = out.ground_contact_probability.max(axis=0) > 0.01
+    assert above.tolist() == [True, True, False, False]  # the front corners only
     names = ("front left", "front right", "rear left", "rear right")
     warned = [w for w in res.warnings if "ground-contact probability" in w]
     expected = [n for n, a in zip(names, above, strict=True) if a]
@@ -204,6 +205,9 @@ def test_rms_at_a_circuit_top_speed_on_its_own_road(car):
     rms = full_ride_height_rms_at(res, [1, 3], [None, aeroride.iso8608("D")])
     np.testing.assert_allclose(rms[0], res.ride_height.rms[1], rtol=1e-12)
     np.testing.assert_allclose(rms[1], 2.0 * res.ride_height.rms[3], rtol=1e-9)
+    df = res.to_dataframe()  # the per-speed table: contact loads, then the ride heights
+    np.testing.assert_allclose(df["ride_height_rms_rear_right_mm"], 1e3 * res.ride_height.rms[:, 3])
+    assert "contact_load_rms_front_left_N" in df and "ground_contact_probability_front_left" in df
     with pytest.raises(InputError, match="speed index outside"):
         full_ride_height_rms_at(res, [9])
     with pytest.raises(InputError, match="FullAnalysisResult"):

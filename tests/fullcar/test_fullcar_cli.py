@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
+import numpy as np
 import pytest
 
 from aeroride.cli import fullcar
@@ -113,6 +114,10 @@ def test_analyze_full_equivalent_linearisation(tmp_path):
     assert _run(argv) == 0
     data = json.loads(out.read_text())
     assert data["linearisation"] == "equivalent" and len(data["rms_corner_N"]) == 7
+    # the equivalent model's ride-height RMS per corner; none at rest, where the road is still
+    rms = np.array(data["ride_height_rms_mm"], dtype=float)
+    assert rms.shape == (7, 4) and np.all(rms[0] == 0) and np.all(rms[1:] > 0)
+    assert len(data["ground_contact_probability"][3]) == 4
 
 
 def _routed() -> bool:

@@ -189,6 +189,19 @@ class FullAnalysisResult:
         """The sweep's warnings, the response's, then the dynamic ride height's."""
         return self.sweep.warnings + self.response.warnings + self.ride_height.warnings
 
+    def to_dataframe(self):
+        """Per speed: the contact-load RMS of the response, then per corner the ride height's
+        mean and RMS [mm] and P(ground contact) [-] (pandas, lazily)."""
+        from aeroride.core.fullcar.car import CORNER_KEYS
+
+        df = self.response.to_dataframe()
+        rh = self.ride_height
+        for i, name in enumerate(CORNER_KEYS):
+            df[f"ride_height_{name}_mm"] = 1e3 * rh.mean[:, i]
+            df[f"ride_height_rms_{name}_mm"] = 1e3 * rh.rms[:, i]
+            df[f"ground_contact_probability_{name}"] = rh.ground_contact_probability[:, i]
+        return df
+
 
 def analyze_full(
     full_car: FullCar,
