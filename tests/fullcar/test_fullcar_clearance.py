@@ -212,3 +212,6 @@ def test_rms_at_a_circuit_top_speed_on_its_own_road(car):
         full_ride_height_rms_at(res, [9])
     with pytest.raises(InputError, match="FullAnalysisResult"):
         full_ride_height_statistics(object())
+    bare = dataclasses.replace(res.response, coherence=None)
+    with pytest.raises(InputError, match="no left/right coherency"):
+        full_ride_height_statistics(bare)

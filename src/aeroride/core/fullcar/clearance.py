@@ -216,6 +216,11 @@ def full_ride_height_statistics(result) -> FullRideHeightStats:
         "full_ride_height_statistics()",
         "a FullAnalysisResult or FullResponseResult",
     )
+    if resp.coherence is None:
+        raise InputError(
+            "full_ride_height_statistics(): the response has no left/right coherency; build "
+            "it with aeroride.core.fullcar.full_response or analyze_full"
+        )
     lin, sw = resp.linear, resp.linear.sweep
     freq = _converged_grid(resp)
     weights = [simpson_weights(freq)]
