@@ -279,8 +279,24 @@ def test_lift_off_warning_starts_where_the_half_cars_does(car, full):
                                rtol=2e-3)  # fmt: skip
     first = [w.split(" at ")[1].split("-")[0] for w in half.warnings if "front tyre" in w]
     assert first, half.warnings
-    left = [w for w in res.warnings if w.startswith("front left tyre lift-off probability")]
+    # the two front corners say the same, so it is said once for both
+    left = [w for w in res.warnings if w.startswith("front left and right tyre lift-off prob")]
     assert len(left) == 1 and f"above 1% at {first[0]}-" in left[0], (first, left)
+    assert not [w for w in res.warnings if w.startswith(("front left tyre", "front right"))]
+
+
+def test_one_sides_warning_is_merged_only_with_its_word_for_word_twin():
+    from aeroride.core.fullcar.analysis import merge_sides
+
+    said = ("sweep note", "front left x at 5-9 km/h", "rear left y (2.0%)",
+            "front right x at 5-9 km/h", "rear right y (2.1%)", "front right z")  # fmt: skip
+    assert merge_sides(said) == (
+        "sweep note",
+        "front left and right x at 5-9 km/h",
+        "rear left y (2.0%)",  # the figures differ: both sides are said
+        "rear right y (2.1%)",
+        "front right z",
+    )
 
 
 def test_aero_roll_sensitivity_softens_the_roll_by_its_closed_form(car):

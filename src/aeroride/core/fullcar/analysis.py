@@ -186,8 +186,10 @@ class FullAnalysisResult:
 
     @property
     def warnings(self) -> tuple[str, ...]:
-        """The sweep's warnings, the response's, then the dynamic ride height's."""
-        return self.sweep.warnings + self.response.warnings + self.ride_height.warnings
+        """The sweep's warnings, the response's, then the dynamic ride height's; a corner's
+        warning that its axle's other side repeats word for word is said once for both
+        (:func:`merge_sides`)."""
+        return merge_sides(self.sweep.warnings + self.response.warnings + self.ride_height.warnings)
 
     def to_dataframe(self):
         """Per speed: the contact-load RMS of the response, then per corner the ride height's
@@ -327,3 +329,24 @@ def lin_tangent_damping(sw) -> np.ndarray:
     from aeroride.core.fullcar.model import damping_matrix_corners
 
     return np.broadcast_to(damping_matrix_corners(sw.full_car), (sw.speed.size, 4, 4))
+
+
+def merge_sides(warnings) -> tuple[str, ...]:
+    """``warnings`` with each "<axle> left ..." warning whose "<axle> right ..." twin says the
+    same (the same speeds and figures: a symmetric car on a symmetric road) said once, as
+    "<axle> left and right ...", in the left one's place; the rest unchanged, in order."""
+    items: list[str | None] = list(warnings)
+    out: list[str] = []
+    for i, w in enumerate(items):
+        if w is None:  # the right-hand twin of a merged warning
+            continue
+        for axle in ("front", "rear"):
+            left = f"{axle} left "
+            if w.startswith(left):
+                twin = f"{axle} right " + w[len(left) :]
+                j = next((k for k in range(i + 1, len(items)) if items[k] == twin), None)
+                if j is not None:
+                    items[j] = None
+                    w = f"{axle} left and right " + w[len(left) :]
+        out.append(w)
+    return tuple(out)
