@@ -218,3 +218,25 @@ def test_full_report_page_has_the_rhpi_t_table():
     row = analysis_dict(res)["rhpi"]["circuit 1"]
     assert row["road"] == "ISO 8608 class D"
     assert row["rhpi_t_axle_N"] == pytest.approx(list(res.rhpi.axle_t[0]), rel=1e-12)
+
+
+def test_full_report_page_states_its_road_coherency_and_warnings_first():
+    # the facts a reader needs to put the page beside the half car's: the road, the left/right
+    # coherency (it is why the axle RHPI differs from the half car's), band, speeds, circuits
+    import aeroride
+    from aeroride.core.fullcar import analyze_full
+    from aeroride.io.fullcar import load_full_car
+    from aeroride.report.fullcar import render_html
+
+    full = load_full_car(_full_file())
+    res = analyze_full(full, aeroride.seed_circuits()[:1], speeds=[0, 30, 60, 90])
+    html = render_html(res, {})
+    top = res.sweep.speed_kph[-1]  # the sweep reaches the circuit's window
+    for fact in ("Left/right coherency", "isotropic", "ISO 8608 class C", "Frequency band",
+                 f"0–{top:.0f} km/h", "circuit 1 (56–216 km/h)", "tangent"):  # fmt: skip
+        assert fact in html, fact
+    assert html.index('id="warnings"') < html.index('id="rhpi"')  # warnings first
+    assert "equal the half car's only on identical left and right" in html
+    assert 'id="inputs"' in html and "anti_roll_bar" in html  # the car file as parsed
+    same = analyze_full(full, aeroride.seed_circuits()[:1], speeds=[0, 30, 60, 90], coherence=1.0)
+    assert "1 at every wavelength (identical tracks)" in render_html(same, {})

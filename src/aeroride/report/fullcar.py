@@ -13,10 +13,14 @@ with a rig test ``rig_indexes.json``, ``rig_<run>.png/.svg`` for its road and ke
 
 from __future__ import annotations
 
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
 
+from aeroride import __version__
+from aeroride.core.conventions import to_kph
+from aeroride.io.carwrite import dumps_document
 from aeroride.io.export import full_car_dict, plain, write_json
 from aeroride.io.outputs import OutputDir
 from aeroride.plots import fullcar as pf
@@ -160,8 +164,59 @@ def _rig_table(rig) -> str:
     return table + f"<p><b>Overall index</b> (lower is better): {_num(idx.overall, '.3f')}</p>"
 
 
-def render_html(res, pngs: dict, rig=None, notes=()) -> str:
-    """The page from the results and the figures' PNG bytes."""
+def _coherence_text(coh) -> str:
+    """The left/right coherency of the analysis road in words."""
+    if coh is None:
+        return ""
+    if coh.kind == "isotropic":
+        return "isotropic (Kamash and Robson's, from the road's waviness)"
+    if coh.kind == "constant":
+        return f"{coh.value:g} at every wavelength" + (
+            " (identical tracks)" if coh.value == 1 else ""
+        )
+    return "a function of the wavelength and the track"
+
+
+def _info(res, generated: datetime) -> list[tuple[str, str]]:
+    """The facts at the top of the page, as the half car's report gives them, with the
+    left/right coherency of the road and the linearisation."""
+    car, resp = res.sweep.full_car.car, res.response
+    road, v, f = resp.road, res.sweep.speed_kph, resp.band
+    step = float(np.min(np.diff(v))) if v.size > 1 else 0.0
+    level = (
+        f", level {road.level:.3e} m³, waviness {road.waviness:g}" if hasattr(road, "level") else ""
+    )
+    circuits = ", ".join(
+        f"{c.name} ({to_kph(c.v_min):.0f}–{to_kph(c.v_max):.0f} km/h)" for c in res.rhpi.circuits
+    )
+    return [
+        ("Car", _e(car.name)),
+        ("Car file", _e(str(car.meta.get("file", "")) or "(built in code)")),
+        ("Road", _e(f"{getattr(road, 'name', 'road')}{level}")),
+        ("Left/right coherency", _e(_coherence_text(getattr(resp, "coherence", None)))),
+        ("Frequency band", f"{f[0]:g}–{f[1]:g} Hz, {resp.frequency_points} points"),
+        ("Speeds", f"{v[0]:.0f}–{v[-1]:.0f} km/h" + (f", step {step:g} km/h" if step else "")),
+        ("Linearisation", _e(str(getattr(res, "linearisation", "tangent")))),
+        ("Circuits", _e(circuits) or "none"),
+        ("aeroride", _e(__version__)),
+        ("Generated", _e(generated.astimezone(UTC).strftime("%Y-%m-%d %H:%M UTC"))),
+    ]
+
+
+AXLE_NOTE = (
+    "<p>The axle columns are the left + right contact loads of each axle, the quantity the half "
+    "car's index is computed on. They equal the half car's only on identical left and right "
+    "tracks (coherency 1): on a road whose tracks are partly independent (the isotropic "
+    "coherency above) part of the road's roughness rolls the car instead of heaving it, so the "
+    "axle's load varies less and its RHPI is lower than the half car's on the same road.</p>"
+)
+
+
+def render_html(res, pngs: dict, rig=None, notes=(), *, generated: datetime | None = None) -> str:
+    """The page from the results and the figures' PNG bytes: the facts of the run, the warnings
+    first (as the half car's report), the indexes, ride heights, figures, the rig test and the
+    car file as parsed."""
+    generated = generated or datetime.now(UTC)
     car = res.sweep.full_car.car
     blocks = [
         figure_block(n, png, k + 1, CAPTIONS[n], [f"{n}.png", f"{n}.svg"])
@@ -169,26 +224,34 @@ def render_html(res, pngs: dict, rig=None, notes=()) -> str:
     ]
     analysis = [b for n, b in zip(pngs, blocks, strict=True) if not n.startswith("rig")]
     rig_blocks = [b for n, b in zip(pngs, blocks, strict=True) if n.startswith("rig")]
-    body = '<h2 id="rhpi">Road Holding Performance Index per corner, axle and car</h2>'
-    body += _rhpi_table(res)
+    warn = [*notes, *res.warnings, *(rig.indexes.notes if rig is not None else ())]
+    body = '<h2 id="warnings">Warnings</h2>' + (
+        "".join(f'<div class="warn">{_e(w)}</div>' for w in warn)
+        or '<p class="ok">No warnings.</p>'
+    )
+    body += '<h2 id="rhpi">Road Holding Performance Index per corner, axle and car</h2>'
+    body += _rhpi_table(res) + AXLE_NOTE
     if res.rhpi.circuits:
         body += '<h2 id="rhpi_t">Time-weighted RHPI_t on each circuit\'s own road</h2>'
         body += _rhpi_t_table(res)
     body += '<h2 id="ride_height">Dynamic ride height and ground contact per corner</h2>'
     body += _ride_height_table(res)
-    body += "".join(analysis)
-    nav = [("rhpi", "RHPI")] + ([("rhpi_t", "RHPI_t")] if res.rhpi.circuits else [])
-    nav += [("ride_height", "Ride height")]
+    body += '<h2 id="figures">Figures</h2>' + "".join(analysis)
+    nav = [("warnings", "Warnings"), ("rhpi", "RHPI")]
+    nav += [("rhpi_t", "RHPI_t")] if res.rhpi.circuits else []
+    nav += [("ride_height", "Ride height"), ("figures", "Figures")]
     nav += [("rig", "Seven-post rig")] if rig is not None else []
     if rig is not None:
         body += f'<h2 id="rig">Seven-post rig at {rig.indexes.speed * 3.6:.0f} km/h</h2>'
         body += _rig_table(rig) + "".join(rig_blocks)
-    warn = [*res.warnings, *notes, *(rig.indexes.notes if rig is not None else ())]
-    if warn:
-        body += "<h2>Warnings</h2><ul>" + "".join(f"<li>{_e(w)}</li>" for w in warn) + "</ul>"
-    meta = [("Car", _e(car.name)), ("File", _e(car.meta.get("file", "(built in)")))]
-    return page(f"aeroride full-car report: {car.name}", body, meta=meta, nav=nav,
-                subtitle="Four-wheel car: roll, anti-roll bars, two wheel tracks")  # fmt: skip
+    doc = car.meta.get("document")
+    if isinstance(doc, dict):
+        nav += [("inputs", "Car inputs")]
+        body += '<h2 id="inputs">Car inputs</h2><p>The car file as parsed; values with their '
+        body += f"units as written.</p><pre>{_e(dumps_document(doc))}</pre>"
+    subtitle = "Four-wheel car: roll, anti-roll bars, two wheel tracks"
+    return page(f"aeroride full-car report: {car.name}", body, meta=_info(res, generated),
+                nav=nav, subtitle=subtitle)  # fmt: skip
 
 
 def write_full_report(res, out_dir, *, rig=None, notes=(), force: bool = False) -> Path:
