@@ -203,6 +203,26 @@ def _info(res, generated: datetime) -> list[tuple[str, str]]:
     ]
 
 
+def _inputs(car) -> str:
+    """The car file as parsed (its full-car keys too: the file is read again), or the half-car
+    part the loader kept when the file is not there (a car built in code); "" if neither."""
+    from aeroride.errors import AeroRideError
+    from aeroride.io.carfile import read_car_document
+
+    file = car.meta.get("file")
+    try:
+        doc, _ = read_car_document(file) if file else (None, "")
+        what = f"The car file as parsed ({_e(file)}); values with their units as written."
+    except AeroRideError:  # moved or changed since it was loaded
+        doc = None
+    if not isinstance(doc, dict):
+        doc = car.meta.get("document")
+        what = "The half-car part of the car as parsed (the file is not there to read again)."
+        if not isinstance(doc, dict):
+            return ""
+    return f"<p>{what}</p><pre>{_e(dumps_document(doc))}</pre>"
+
+
 AXLE_NOTE = (
     "<p>The axle columns are the left + right contact loads of each axle, the quantity the half "
     "car's index is computed on. They equal the half car's only on identical left and right "
@@ -244,11 +264,11 @@ def render_html(res, pngs: dict, rig=None, notes=(), *, generated: datetime | No
     if rig is not None:
         body += f'<h2 id="rig">Seven-post rig at {rig.indexes.speed * 3.6:.0f} km/h</h2>'
         body += _rig_table(rig) + "".join(rig_blocks)
-    doc = car.meta.get("document")
-    if isinstance(doc, dict):
+    inputs = _inputs(car)
+    if inputs:
         nav += [("inputs", "Car inputs")]
-        body += '<h2 id="inputs">Car inputs</h2><p>The car file as parsed; values with their '
-        body += f"units as written.</p><pre>{_e(dumps_document(doc))}</pre>"
+        body += f'<h2 id="inputs">Car inputs</h2>{inputs}'
+
     subtitle = "Four-wheel car: roll, anti-roll bars, two wheel tracks"
     return page(f"aeroride full-car report: {car.name}", body, meta=_info(res, generated),
                 nav=nav, subtitle=subtitle)  # fmt: skip
