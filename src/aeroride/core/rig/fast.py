@@ -56,11 +56,16 @@ def _build(numba) -> Kernels:
     from aeroride.core.rig import rhs
 
     for fn in (
+        rhs.bump_record_force,
+        rhs.bump_record_length,
         rhs.bump_range_forces,
         rhs.bump_forces,
         rhs._curve_length,
         rhs.curve_value,
+        rhs.element_record_force,
+        rhs.element_record_length,
         rhs.element_forces,
+        rhs.aero_coefficients,
         rhs._grid_row,
         rhs.grid_value,
         rhs.loads,

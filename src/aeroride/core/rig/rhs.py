@@ -259,32 +259,46 @@ def element_forces(tab: Seq, sf: float, sr: float, wf: float, wr: float) -> tupl
     n = k + int(tab[1])
     while k < n:
         rear = tab[k + 1] > 0.5
-        s = sr if rear else sf
-        w = wr if rear else wf
-        mr = tab[k + 3]
-        f = 0.0
-        if tab[k] < 1.5:  # damper
-            f = tab[k + 2] * curve_value(tab, k + 4, mr * w)
-            k += 4 + _curve_length(tab, k + 4)
-        else:  # hysteresis loop
-            c1 = k + 5
-            c2 = c1 + _curve_length(tab, c1)
-            x = mr * s - tab[k + 4]
-            if x > 0.0:
-                v = mr * w
-                if v > 0.0:
-                    f = curve_value(tab, c1, x)
-                elif v < 0.0:
-                    f = curve_value(tab, c2, x)
-                else:
-                    f = 0.5 * (curve_value(tab, c1, x) + curve_value(tab, c2, x))
-                f = tab[k + 2] * f
-            k = c2 + _curve_length(tab, c2)
+        f = element_record_force(tab, k, sr if rear else sf, wr if rear else wf)
+        k += element_record_length(tab, k)
         if rear:
             fr = fr + f
         else:
             ff = ff + f
     return ff, fr
+
+
+def element_record_force(tab: Seq, k: int, s: float, w: float) -> float:
+    """Wheel force [N] of the :func:`element_table` record at ``tab[k]`` at wheel travel s [m]
+    and rate w [m/s] (bump positive): a damper's ``count*MR*F(MR*w)``, a loop's
+    ``count*MR*f(MR*s - gap)`` on its loading curve while compressing, its unloading curve
+    while extending, their mean at rest (zero before contact)."""
+    mr = tab[k + 3]
+    f = 0.0
+    if tab[k] < 1.5:  # damper
+        f = tab[k + 2] * curve_value(tab, k + 4, mr * w)
+    else:  # hysteresis loop
+        c1 = k + 5
+        c2 = c1 + _curve_length(tab, c1)
+        x = mr * s - tab[k + 4]
+        if x > 0.0:
+            v = mr * w
+            if v > 0.0:
+                f = curve_value(tab, c1, x)
+            elif v < 0.0:
+                f = curve_value(tab, c2, x)
+            else:
+                f = 0.5 * (curve_value(tab, c1, x) + curve_value(tab, c2, x))
+            f = tab[k + 2] * f
+    return f
+
+
+def element_record_length(tab: Seq, k: int) -> int:
+    """Numbers in the :func:`element_table` record at ``tab[k]``."""
+    if tab[k] < 1.5:
+        return 4 + _curve_length(tab, k + 4)
+    c2 = k + 5 + _curve_length(tab, k + 5)
+    return c2 + _curve_length(tab, c2) - k
 
 
 def grid_value(tab: Seq, at: int, x: float, y: float) -> float:
@@ -386,35 +400,49 @@ def bump_range_forces(bump: Seq, k0: int, n: int, sf: float, sr: float) -> tuple
     fr = 0.0
     k = k0
     while k < n:
-        m = int(bump[k + 7])
-        s = sr if bump[k] > 0.5 else sf
-        x = bump[k + 2] * s - bump[k + 3]
-        f = 0.0
-        if x > 0.0:
-            x_end = bump[k + 4]
-            if x > x_end:
-                f = bump[k + 1] * (bump[k + 5] + bump[k + 6] * (x - x_end))
-            else:
-                xs = k + BUMP_HEADER
-                lo = 0
-                hi = m
-                while lo < hi:  # bisect_right over the breaks
-                    mid = (lo + hi) // 2
-                    if x < bump[xs + mid]:
-                        hi = mid
-                    else:
-                        lo = mid + 1
-                i = min(max(lo - 1, 0), m - 2)
-                d = x - bump[xs + i]
-                c = xs + m + 4 * i
-                poly = ((bump[c] * d + bump[c + 1]) * d + bump[c + 2]) * d + bump[c + 3]
-                f = bump[k + 1] * poly
-        if bump[k] > 0.5:
+        rear = bump[k] > 0.5
+        f = bump_record_force(bump, k, sr if rear else sf)
+        if rear:
             fr = fr + f
         else:
             ff = ff + f
-        k += BUMP_HEADER + m + 4 * (m - 1)
+        k += bump_record_length(bump, k)
     return ff, fr
+
+
+def bump_record_force(bump: Seq, k: int, s: float) -> float:
+    """Wheel force [N] of the :func:`bump_table` record at ``bump[k]`` at wheel travel s [m]:
+    zero below contact, the PCHIP (bisection for the interval, Horner) inside the table,
+    linear with the last tangent rate beyond it."""
+    m = int(bump[k + 7])
+    x = bump[k + 2] * s - bump[k + 3]
+    f = 0.0
+    if x > 0.0:
+        x_end = bump[k + 4]
+        if x > x_end:
+            f = bump[k + 1] * (bump[k + 5] + bump[k + 6] * (x - x_end))
+        else:
+            xs = k + BUMP_HEADER
+            lo = 0
+            hi = m
+            while lo < hi:  # bisect_right over the breaks
+                mid = (lo + hi) // 2
+                if x < bump[xs + mid]:
+                    hi = mid
+                else:
+                    lo = mid + 1
+            i = min(max(lo - 1, 0), m - 2)
+            d = x - bump[xs + i]
+            c = xs + m + 4 * i
+            poly = ((bump[c] * d + bump[c + 1]) * d + bump[c + 2]) * d + bump[c + 3]
+            f = bump[k + 1] * poly
+    return f
+
+
+def bump_record_length(bump: Seq, k: int) -> int:
+    """Numbers in the :func:`bump_table` record at ``bump[k]``."""
+    m = int(bump[k + 7])
+    return BUMP_HEADER + m + 4 * (m - 1)
 
 
 def loads(p: tuple, bump: Seq, qs, inv_v, faf_c, far_c, zs, ph, zf, zr, vs, vp, vf, vr, uf, ur, duf, dur):  # fmt: skip  # noqa: E501
@@ -429,8 +457,7 @@ def loads(p: tuple, bump: Seq, qs, inv_v, faf_c, far_c, zs, ph, zf, zr, vs, vp, 
     options (clipped window, aero on road, steady aero).
     """
     (a, b, _g, fs0f, fs0r, fc0f, fc0r, kf, kr, cf, cr, ktf, ktr, ctf, ctr, _ims, _ii,
-     _imf, _imr, lq, lift_off, hf0, hr0, road_k, lof, hif, lor, hir, balance,
-     c0, cf1, cr1, cff, crr, cfr, s0, sf1, sr1, sff, srr, sfr) = p  # fmt: skip
+     _imf, _imr, lq, lift_off, hf0, hr0, road_k) = p[:24]  # fmt: skip
     sf = zf - zs - a * ph
     sr = zr - zs + b * ph
     wf = vf - vs - a * vp
@@ -446,6 +473,18 @@ def loads(p: tuple, bump: Seq, qs, inv_v, faf_c, far_c, zs, ph, zf, zr, vs, vp, 
     pe = ph + (lq * vp - vs) * inv_v  # pitch with the induced angle of attack
     dhf = hf0 + zs + a * pe - road_k * uf
     dhr = hr0 + zs - b * pe - road_k * ur
+    czf, cz = aero_coefficients(p, bump, dhf, dhr)
+    faf = faf_c + qs * czf
+    far = far_c + qs * (cz - czf)
+    return fsf, fsr, fcf, fcr, faf, far
+
+
+def aero_coefficients(p: Seq, bump: Seq, dhf: float, dhr: float) -> tuple[float, float]:
+    """The front and the total downforce coefficient (Cz_f, Cz) [-] at ride-height deviations
+    dhf, dhr [m] from the map's reference, clipped to the window of ``p`` (a
+    :func:`car_parameters`, read at its aero entries) and read from the polynomials of ``p`` or
+    the grid records of ``bump`` (a :func:`rig_table`, at its :func:`map_table`)."""
+    lof, hif, lor, hir, balance = p[24], p[25], p[26], p[27], p[28]
     dhf = lof if dhf < lof else (hif if dhf > hif else dhf)
     dhr = lor if dhr < lor else (hir if dhr > hir else dhr)
     ff = dhf * dhf
@@ -454,16 +493,14 @@ def loads(p: tuple, bump: Seq, qs, inv_v, faf_c, far_c, zs, ph, zf, zr, vs, vp, 
     if bump[m0] > 0.5:
         cz = grid_value(bump, m0 + 2, dhf, dhr)
     else:
-        cz = c0 + cf1 * dhf + cr1 * dhr + cff * ff + crr * rr + cfr * dhf * dhr
+        cz = p[29] + p[30] * dhf + p[31] * dhr + p[32] * ff + p[33] * rr + p[34] * dhf * dhr
     if bump[m0 + 1] > 0.5:
         at = m0 + 2 + (int(bump[m0 + 2]) if bump[m0] > 0.5 else 0)
         sh = grid_value(bump, at, dhf, dhr)
     else:
-        sh = s0 + sf1 * dhf + sr1 * dhr + sff * ff + srr * rr + sfr * dhf * dhr
+        sh = p[35] + p[36] * dhf + p[37] * dhr + p[38] * ff + p[39] * rr + p[40] * dhf * dhr
     czf = sh * cz if balance > 0.5 else cz - sh
-    faf = faf_c + qs * czf
-    far = far_c + qs * (cz - czf)
-    return fsf, fsr, fcf, fcr, faf, far
+    return czf, cz
 
 
 def accelerations(p: tuple, bump: Seq, qs, inv_v, faf_c, far_c, zs, ph, zf, zr, vs, vp, vf, vr, uf, ur, duf, dur):  # fmt: skip  # noqa: E501
