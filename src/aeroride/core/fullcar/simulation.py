@@ -18,18 +18,17 @@ result are those of ``generalised_forces`` itself at the output samples.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from aeroride.core.conventions import to_kph
-from aeroride.core.elements import _pchip
-from aeroride.core.fullcar import model
+from aeroride.core.fullcar import model, rig_fast, rig_rhs
 from aeroride.core.fullcar.car import FullCar
 from aeroride.core.fullcar.quasistatic import solve_equilibrium
-from aeroride.core.model import aero_loads
-from aeroride.errors import ConvergenceError, InputError, LimitError
+from aeroride.errors import ConvergenceError, InputError, LimitError, RigError
 
 Track = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]  # x [m] -> (height, slope)
 Wheels = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]  # t [s] -> (u, du) (..., 4)
@@ -167,32 +166,6 @@ def simulate(
     )
 
 
-def _corner_groups(full: FullCar):
-    """Corners sharing one tuple of elements: [(elements, corner indices)]."""
-    groups: dict[int, tuple] = {}
-    for c, elements in enumerate(full.corners):
-        groups.setdefault(id(elements), (elements, []))[1].append(c)
-    return [(e, np.array(idx)) for e, idx in groups.values() if e]
-
-
-def _element_force(e, s):
-    """Wheel-force increment of one kind of element (force only) [N]: the core's
-    :func:`~aeroride.core.elements.element_force` without its tangent rate."""
-    mr = e.motion_ratio
-    x = mr * s
-    f = e.rate * x
-    if e.bump_stop is not None:
-        p, _, x_end, f_end, k_end = _pchip(e.bump_stop)
-        xb = x - e.bump_stop_gap
-        inside = (xb > 0.0) & (xb <= x_end)
-        if inside.any():
-            f = f + np.where(inside, p(np.clip(xb, 0.0, x_end)), 0.0)
-        beyond = xb > x_end
-        if beyond.any():
-            f = f + np.where(beyond, f_end + k_end * (xb - x_end), 0.0)
-    return e.count * mr * f
-
-
 def aeromap_window(full: FullCar, aeromap_range="default") -> tuple[np.ndarray, np.ndarray]:
     """Lower and upper axle ride heights [m] (2,) where the aeromap is read (clipped outside).
 
@@ -210,51 +183,62 @@ def aeromap_window(full: FullCar, aeromap_range="default") -> tuple[np.ndarray, 
     return np.array([a, c], dtype=float), np.array([b, d], dtype=float)
 
 
-def make_forces(full: FullCar, speed: float, *, lift_off: bool = True, aero_fixed=None,
-                roll_moment: float = 0.0, aeromap_range="default"):  # fmt: skip
-    """The right-hand side ``(q, dq, u, du) -> (Q, contact)`` of one car at one speed.
+def _kernels(compiled: bool | None):
+    """The compiled kernels, or None for the interpreter (``compiled`` False, or no numba)."""
+    if compiled is False:
+        return None
+    k = rig_fast.kernels()
+    if k is None and compiled:
+        raise RigError(
+            "compiled=True needs numba (pip install 'aeroride[fast]'); it is not installed "
+            "or AERORIDE_NO_NUMBA is set"
+        )
+    return k
 
-    The same forces as :func:`~aeroride.core.fullcar.model.generalised_forces` (with the
-    options of :func:`run`), on arrays (..., 7) and (..., 4), the constant parts formed once.
-    ``roll_moment`` [N*m] is a constant moment on the roll (a rig actuator's; left side up);
-    the aeromap's ride heights are clipped to ``aeromap_window(full, aeromap_range)``.
+
+def _sample(p, tab, const, x: np.ndarray, road: np.ndarray, kernel=None) -> np.ndarray:
+    """:func:`~aeroride.core.fullcar.rig_rhs.sample_forces` at states x (n, 14) and road
+    (n, 8): the forces (n, 17), compiled with ``kernel``, else in the interpreter."""
+    n = x.shape[0]
+    if kernel is not None:
+        out = np.full(rig_rhs.N_FORCES * n, np.nan)
+        x, road = np.ascontiguousarray(x).ravel(), np.ascontiguousarray(road).ravel()
+        kernel.loads(p, tab, const, x, road, out, np.zeros(rig_rhs.N_FORCES))
+        return out.reshape(n, rig_rhs.N_FORCES)
+    res = [math.nan] * (rig_rhs.N_FORCES * n)
+    args = (p.tolist(), tab.tolist(), const.tolist(), x.ravel().tolist(), road.ravel().tolist())
+    with np.errstate(all="ignore"):
+        try:
+            rig_rhs.sample_forces(*args, res, [0.0] * rig_rhs.N_FORCES)
+        except (OverflowError, ZeroDivisionError):
+            pass  # a state that has diverged: NaN from there on
+    return np.array(res).reshape(n, rig_rhs.N_FORCES)
+
+
+def make_forces(full: FullCar, speed: float, *, lift_off: bool = True, aero_fixed=None,
+                roll_moment: float = 0.0, aeromap_range="default", compiled: bool | None = None):  # fmt: skip  # noqa: E501
+    """The rig's right-hand side ``(q, dq, u, du) -> (Q, contact)`` of one car at one speed.
+
+    The forces of :func:`aeroride.core.fullcar.rig_rhs.forces`, the ones the integrator steps
+    (the model's :func:`~aeroride.core.fullcar.model.generalised_forces` with the options of
+    :func:`run`, and the bump stops' hysteresis loops), on arrays (..., 7) and (..., 4), for
+    checks and Newton's method rather than speed. ``roll_moment`` [N*m] is a constant moment
+    on the roll (a rig actuator's; left side up); the aeromap's ride heights are clipped to
+    ``aeromap_window(full, aeromap_range)``.
     """
-    t_map, p3 = model.travel_map(full), model.body_points(full)[:, :3]
-    dampers = model.curve_dampers(full)  # the damper curves, and the linear rest as a matrix
-    groups, heave = _corner_groups(full), full.heave_elements
-    pair, diff, bar = model._PAIR, model._DIFF, 0.5 * full.anti_roll_bar
-    kt, ct, fc0 = full.tyre_rate, full.tyre_damping, full.static_contact_loads
-    h0 = 0.5 * pair @ full.static_ride_height
-    pa_w = np.concatenate([model.axle_points(full), model.induced_map(full) / speed], axis=1)
-    kx = model.roll_moment_rate(full, speed)
-    fixed = None if aero_fixed is None else 0.5 * np.asarray(aero_fixed, dtype=float) @ pair
-    lo, hi = aeromap_window(full, aeromap_range)
+    p = rig_rhs.parameters(full, lift_off=lift_off, aeromap_range=aeromap_range)
+    tab = rig_rhs.table(full)
+    const = rig_rhs.run_constants(full, speed, aero_fixed, roll_moment)
+    kernel = _kernels(compiled)
 
     def forces(q, dq, u, du):
-        s = q @ t_map.T
-        fs = model.damper_forces(full, dq @ t_map.T, dampers)
-        for elements, idx in groups:
-            for e in elements:
-                fs[..., idx] += _element_force(e, s[..., idx])
-        if any(heave):
-            mean = 0.5 * (s @ pair.T)
-            for i, elements in enumerate(heave):
-                for e in elements:
-                    fs += 0.5 * _element_force(e, mean[..., i])[..., None] * pair[i]
-        fs += (bar * (s @ diff.T)) @ diff
-        ft = kt * (u - q[..., 3:]) + ct * (du - dq[..., 3:])
-        contact = fc0 + ft
-        if lift_off:
-            contact = np.maximum(contact, 0.0)
-            ft = contact - fc0
-        if fixed is None:
-            h = np.clip(h0 + np.concatenate([q, dq], axis=-1) @ pa_w.T, lo, hi)
-            fa = 0.5 * aero_loads(full.car, speed, h[..., 0], h[..., 1]) @ pair
-        else:
-            fa = fixed
-        body = (fs - fa) @ p3
-        body[..., 2] += kx * q[..., 2] + roll_moment
-        return np.concatenate([body, ft - fs], axis=-1), contact
+        q, dq, u, du = (np.asarray(a, dtype=float) for a in (q, dq, u, du))
+        shape = np.broadcast_shapes(q.shape[:-1], dq.shape[:-1], u.shape[:-1], du.shape[:-1])
+        q, dq = (np.broadcast_to(a, (*shape, 7)) for a in (q, dq))
+        u, du = (np.broadcast_to(a, (*shape, 4)) for a in (u, du))
+        x = np.concatenate([q, dq], axis=-1).reshape(-1, 14)
+        f = _sample(p, tab, const, x, np.concatenate([u, du], axis=-1).reshape(-1, 8), kernel)
+        return f[:, :7].reshape(*shape, 7), f[:, 7:11].reshape(*shape, 4)
 
     return forces
 
@@ -278,34 +262,6 @@ def rig_equilibrium(forces, q0, *, tol: float = 1e-9, max_iter: int = 30) -> np.
     raise ConvergenceError("full-car rig: no equilibrium of the held aero loads (Newton)")
 
 
-def rk4(forces, inv_mass, x0, u, du, h: float, every: int) -> np.ndarray:
-    """Classical RK4 of ``M ddq = Q``: states (14 per run) every ``every`` steps.
-
-    ``u``, ``du`` (2n + 1, ..., 4) are the wheel inputs on the half-step grid ``h/2 * k``.
-    Returns the states (n // every + 1, ..., 14).
-    """
-    n = (u.shape[0] - 1) // 2
-    x = np.array(x0, dtype=float)
-    out = np.empty((n // every + 1, *x.shape))
-    out[0] = x
-
-    def f(x, k):
-        acc = forces(x[..., :7], x[..., 7:], u[k], du[k])[0] * inv_mass
-        return np.concatenate([x[..., 7:], acc], axis=-1)
-
-    for i in range(n):
-        k1 = f(x, 2 * i)
-        k2 = f(x + 0.5 * h * k1, 2 * i + 1)
-        k3 = f(x + 0.5 * h * k2, 2 * i + 1)
-        k4 = f(x + h * k3, 2 * i + 2)
-        x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-        if (i + 1) % every == 0:
-            out[(i + 1) // every] = x
-    if not np.all(np.isfinite(out[-1])):
-        raise ConvergenceError("full-car simulation diverged: use a shorter step")
-    return out
-
-
 def _steps(duration: float, dt: float, batch: int, max_step: float) -> tuple[int, int, float]:
     """(output samples, steps per output, step [s]) of a run, bounded before allocation."""
     every = max(1, math.ceil(dt / max_step - 1e-9))
@@ -320,6 +276,140 @@ def _steps(duration: float, dt: float, batch: int, max_step: float) -> tuple[int
     return n_out, every, dt / every
 
 
+@dataclass(frozen=True, eq=False)
+class RunSpec:
+    """One run of :func:`run_many`: the car, its speed [m/s], its record [s] and its posts.
+
+    ``wheels(t)`` returns the post heights [m] and rates [m/s] (len(t), 4) under FL, FR, RL,
+    RR; ``aero_fixed`` (front, rear) [N] are loads held by actuators instead of the aeromap's,
+    ``roll_moment`` [N*m] a constant roll moment.
+    """
+
+    full: FullCar
+    speed: float
+    duration: float
+    wheels: Wheels
+    lift_off: bool = True
+    aero_fixed: np.ndarray | None = None
+    roll_moment: float = 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class _Prepared:
+    """A run's parameters, table, constants and start (shared by runs of one car and speed)."""
+
+    p: np.ndarray
+    tab: np.ndarray
+    const: np.ndarray
+    q0: np.ndarray
+
+
+def _prepare(spec: RunSpec) -> _Prepared:
+    full, speed = spec.full, spec.speed
+    p = rig_rhs.parameters(full, lift_off=spec.lift_off)
+    tab = rig_rhs.table(full)
+    const = rig_rhs.run_constants(full, speed, spec.aero_fixed, spec.roll_moment)
+    q0 = solve_equilibrium(full, [speed])[0][0]
+    if spec.aero_fixed is not None or spec.roll_moment:
+        forces = make_forces(full, speed, lift_off=spec.lift_off, aero_fixed=spec.aero_fixed,
+                             roll_moment=spec.roll_moment)  # fmt: skip
+        q0 = rig_equilibrium(forces, q0)
+    return _Prepared(p, tab, const, q0)
+
+
+def _check(spec: RunSpec, dt: float, max_step: float) -> None:
+    speed, duration = spec.speed, spec.duration
+    if not (np.isfinite(speed) and speed > 0 and np.isfinite(duration) and duration > 0):
+        raise InputError("simulate(): expected speed > 0 [m/s] and duration > 0 [s], finite")
+    if not (np.isfinite(dt) and 0 < dt <= duration and np.isfinite(max_step) and max_step > 0):
+        raise InputError("simulate(): expected 0 < dt <= duration and max_step > 0 [s]")
+
+
+def _integrate(k, runs: list[_Prepared], roads, n_steps, h, every, parallel) -> list[np.ndarray]:
+    """RK4 of each run: in the interpreter (k None), compiled run after run (the GIL released),
+    or compiled in parallel over the runs (``parallel``, from the main thread only)."""
+    n_out = [n // every + 1 for n in n_steps]
+    if k is None:
+        out = []
+        for r, road, n, m in zip(runs, roads, n_steps, n_out, strict=True):
+            rows = [math.nan] * (14 * m)
+            work = [[0.0] * rig_rhs.N_FORCES for _ in range(7)]
+            args = (r.p.tolist(), r.tab.tolist(), r.const.tolist(), r.q0.tolist() + [0.0] * 7)
+            try:
+                rig_rhs.rk4_run(*args, road.ravel().tolist(), h, n, every, rows, work)
+            except (OverflowError, ZeroDivisionError):
+                pass  # diverged: the rest of the record is NaN
+            out.append(np.array(rows).reshape(-1, 14))
+        return out
+    flat = np.full(14 * sum(n_out), np.nan)
+    out_at = 14 * np.concatenate([[0], np.cumsum(n_out)[:-1]]).astype(np.int64)
+    x0s = np.array([np.concatenate([r.q0, np.zeros(7)]) for r in runs])
+    work = np.zeros((len(runs), 7, rig_rhs.N_FORCES))
+    main = threading.current_thread() is threading.main_thread()
+    if len(runs) == 1 or not (parallel and main):
+        for i, (r, road, n) in enumerate(zip(runs, roads, n_steps, strict=True)):
+            rows = flat[out_at[i] : out_at[i] + 14 * n_out[i]]
+            k.run_one(r.p, r.tab, r.const, x0s[i], np.ascontiguousarray(road).ravel(), h, n,
+                      every, rows, work[i])  # fmt: skip
+    else:
+        tab_at = np.cumsum([0] + [r.tab.size for r in runs]).astype(np.int64)
+        road_at = np.cumsum([0] + [road.size for road in roads[:-1]]).astype(np.int64)
+        k.run_many(np.array([r.p for r in runs]), np.concatenate([r.tab for r in runs]), tab_at,
+                   np.array([r.const for r in runs]), x0s,
+                   np.concatenate([np.ravel(road) for road in roads]), road_at,
+                   np.asarray(n_steps, dtype=np.int64), h, every, flat, out_at,
+                   np.zeros(len(runs), dtype=np.int64), work)  # fmt: skip
+    return [flat[o : o + 14 * m].reshape(-1, 14) for o, m in zip(out_at, n_out, strict=True)]
+
+
+def run_many(
+    specs: list[RunSpec],
+    *,
+    dt: float = 1e-3,
+    max_step: float = MAX_STEP,
+    compiled: bool | None = None,
+    parallel: bool = False,
+    roads: list | None = None,
+) -> list[Simulation]:
+    """Integrate several runs (each its own car, speed, record and posts) from their
+    quasi-static states; one :class:`Simulation` per run.
+
+    ``compiled``: the numba-compiled RK4 (:mod:`aeroride.core.fullcar.rig_fast`) or the
+    interpreter, the same functions and results to rounding; default compiled when numba is
+    installed, True without it a RigError. ``parallel``: compiled runs in parallel over the
+    runs on numba's threads, from the main thread only (off by default, as the half car's rig:
+    a process forked from one that used numba's threads must not use them). ``roads``: the
+    posts already sampled on the half-step grid, (2 n + 1, 8) per run, in place of ``wheels``.
+    """
+    for spec in specs:
+        _check(spec, dt, max_step)
+    grids = [_steps(s.duration, dt, len(specs), max_step) for s in specs]
+    every, h = grids[0][1], grids[0][2]
+    k = _kernels(compiled)
+    prepared: dict[tuple, _Prepared] = {}
+    runs = []
+    for s in specs:  # runs of one car, speed and aero share their preparation
+        key = (id(s.full), s.speed, s.lift_off, id(s.aero_fixed), s.roll_moment)
+        if key not in prepared:
+            prepared[key] = _prepare(s)
+        runs.append(prepared[key])
+    n_steps = [g[0] * every for g in grids]
+    if roads is None:
+        roads = []
+        for s, n in zip(specs, n_steps, strict=True):
+            u, du = (np.asarray(a, dtype=float) for a in s.wheels(0.5 * h * np.arange(2 * n + 1)))
+            roads.append(np.concatenate([u, du], axis=-1))
+    states = _integrate(k, runs, roads, n_steps, h, every, parallel)
+    out = []
+    for s, r, x, road in zip(specs, runs, states, roads, strict=True):
+        if not np.all(np.isfinite(x)):
+            raise ConvergenceError(
+                f"full-car simulation at {to_kph(s.speed):.0f} km/h diverged: use a shorter step"
+            )
+        out.append(_result(s, r, x, road[:: 2 * every], dt, k))
+    return out
+
+
 def run(
     full: FullCar,
     speed: float,
@@ -332,67 +422,50 @@ def run(
     roll_moment: float = 0.0,
     batch: int | None = None,
     max_step: float = MAX_STEP,
+    compiled: bool | None = None,
+    parallel: bool = False,
 ):
     """Integrate from the quasi-static state with the wheel inputs ``wheels(t)``.
 
     ``wheels(t)`` returns the road heights [m] and rates [m/s] under FL, FR, RL, RR (arrays
     (len(t), 4), or (len(t), batch, 4) for ``batch`` runs at once); ``aero_fixed`` (front,
     rear) [N] replaces the aeromap's loads and ``roll_moment`` [N*m] adds a constant roll moment
-    (a rig's aero actuators). RK4 steps of at most ``max_step`` [s], output every ``dt``.
-    Returns a :class:`Simulation`, or a list of them with ``batch``.
+    (a rig's aero actuators). RK4 steps of at most ``max_step`` [s], output every ``dt``;
+    ``compiled`` and ``parallel`` as :func:`run_many`. Returns a :class:`Simulation`, or a
+    list of them with ``batch``.
     """
-    if not (np.isfinite(speed) and speed > 0 and np.isfinite(duration) and duration > 0):
-        raise InputError("simulate(): expected speed > 0 [m/s] and duration > 0 [s], finite")
-    if not (np.isfinite(dt) and 0 < dt <= duration and np.isfinite(max_step) and max_step > 0):
-        raise InputError("simulate(): expected 0 < dt <= duration and max_step > 0 [s]")
     nb = 1 if batch is None else int(batch)
+    fixed = None if aero_fixed is None else np.asarray(aero_fixed, dtype=float)
+    spec = RunSpec(full, float(speed), float(duration), wheels, lift_off, fixed, roll_moment)
+    _check(spec, dt, max_step)
     n_out, every, h = _steps(duration, dt, nb, max_step)
-    kw = {"lift_off": lift_off, "aero_fixed": aero_fixed}
-    forces = make_forces(full, speed, roll_moment=roll_moment, **kw)
-    q0 = solve_equilibrium(full, [speed])[0][0]
-    if aero_fixed is not None or roll_moment:
-        q0 = rig_equilibrium(forces, q0)
-    t_half = 0.5 * h * np.arange(2 * n_out * every + 1)
-    u, du = (np.asarray(a, dtype=float) for a in wheels(t_half))
-    x0 = np.concatenate([q0, np.zeros(7)])
-    if batch is not None:
-        x0 = np.broadcast_to(x0, (nb, 14))
-    x = rk4(forces, 1.0 / np.diagonal(full.mass_matrix), x0, u, du, h, every)
-    if not np.all(np.isfinite(x)):
-        raise ConvergenceError(f"full-car simulation at {to_kph(speed):.0f} km/h diverged")
-    keep = slice(0, None, 2 * every)
+    u, du = (np.asarray(a, dtype=float) for a in wheels(0.5 * h * np.arange(2 * n_out * every + 1)))
     if batch is None:
-        x, u, du = x[:, None], u[:, None], du[:, None]
-    sims = [
-        _result(full, speed, x[:, j], u[keep, j], du[keep, j], dt, q0, roll_moment, **kw)
-        for j in range(nb)
-    ]
+        u, du = u[:, None], du[:, None]
+    road = np.concatenate([u, du], axis=-1)
+    roads = [np.ascontiguousarray(road[:, j]) for j in range(nb)]
+    sims = run_many([spec] * nb, dt=dt, max_step=max_step, compiled=compiled, parallel=parallel,
+                    roads=roads)  # fmt: skip
     return sims if batch is not None else sims[0]
 
 
-def _result(full, speed, x, u, du, dt, q0, roll_moment, **kw) -> Simulation:
-    q, dq = x[:, :7], x[:, 7:]
-    _, contact = model.generalised_forces(full, speed, q, dq, u, du, **kw)
+def _result(spec: RunSpec, r: _Prepared, x, road, dt, kernel) -> Simulation:
+    """The time history of a run, its loads from the right-hand side it was stepped with."""
+    full = spec.full
+    f = _sample(r.p, r.tab, r.const, x, road, kernel)
     t_map = model.travel_map(full)
-    s, ds = q @ t_map.T, dq @ t_map.T
-    fs = model.suspension(full, s)[0] + ds @ model.damping_matrix_corners(full).T
-    if kw["aero_fixed"] is None:
-        ha = np.clip(model.axle_ride_heights(full, speed, q, dq), *aeromap_window(full))
-        fa = aero_loads(full.car, speed, ha[:, 0], ha[:, 1])
-    else:
-        fa = np.broadcast_to(np.asarray(kw["aero_fixed"], dtype=float), (q.shape[0], 2))
     return Simulation(
-        time=dt * np.arange(q.shape[0]),
-        q=q,
-        contact_load=contact,
-        road=u,
-        speed=float(speed),
-        dq=dq,
-        road_rate=du,
-        suspension_load=fs,
-        aero_load=np.array(fa),
+        time=dt * np.arange(x.shape[0]),
+        q=x[:, :7],
+        contact_load=f[:, 7:11],
+        road=road[:, :4],
+        speed=float(spec.speed),
+        dq=x[:, 7:],
+        road_rate=road[:, 4:],
+        suspension_load=f[:, 11:15],
+        aero_load=f[:, 15:17],
         static_ride_height=full.static_ride_height,
         travel_map=t_map,
         body_points=model.body_points(full),
-        equilibrium=q0,
+        equilibrium=r.q0,
     )

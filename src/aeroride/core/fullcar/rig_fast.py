@@ -1,0 +1,59 @@
+"""The full car's rig RK4 compiled by numba, from the very functions of
+:mod:`aeroride.core.fullcar.rig_rhs`.
+
+As the half car's :mod:`aeroride.core.rig.fast` (whose switch, import and registration of the
+shared pieces this module uses: the bump-stop and element records, the aeromap): the right-hand
+side and the RK4 loop are handed to numba (``register_jitable``) and the entry points compiled
+with ``njit(cache=True)``: one run, many runs in parallel over the runs (``prange``; each run
+its own car, constants, start and road), and the forces at the output samples. numba is
+optional (``pip install aeroride[fast]``) and imported only when a rig run asks for it; without
+it (or with ``AERORIDE_NO_NUMBA=1``) :func:`kernels` returns None and the rig integrates the
+same functions in the interpreter.
+
+The first call compiles (some seconds) and writes numba's cache next to ``rig_rhs.py``; later
+processes load it. numba's cache follows the source of the file it compiled: after an edit of
+the half car's ``rhs.py`` alone, clear ``src/aeroride/core/fullcar/__pycache__/*.nb*``.
+"""
+
+from __future__ import annotations
+
+from aeroride.core.rig import fast as half_fast
+from aeroride.core.rig.fast import Kernels
+
+__all__ = ["available", "kernels", "reset"]
+
+_CACHE: dict[str, Kernels | None] = {}
+
+
+def _build() -> Kernels:
+    import numba
+    from numba.extending import register_jitable
+
+    from aeroride.core.fullcar import rig_rhs as r
+
+    for fn in (r._pick, r._add, r._element_forces, r._tyre, r._damping, r._aero, r.forces,
+               r._derivative, r.rk4_run):  # fmt: skip
+        register_jitable(fn)
+    r.prange = numba.prange  # range in the interpreter; a parallel loop when compiled
+    run_one = numba.njit(cache=True, nogil=True)(r.rk4_run)
+    run_many = numba.njit(cache=True, parallel=True)(r.rk4_runs)
+    loads = numba.njit(cache=True, nogil=True)(r.sample_forces)
+    return Kernels(run_one=run_one, run_many=run_many, loads=loads)
+
+
+def kernels() -> Kernels | None:
+    """The compiled kernels (built once per process), or None without numba."""
+    if "k" not in _CACHE:
+        # the half car's kernels register the shared pieces and say whether numba is there
+        _CACHE["k"] = None if half_fast.kernels() is None else _build()
+    return _CACHE["k"]
+
+
+def available() -> bool:
+    """numba is there and the compiled path is on."""
+    return kernels() is not None
+
+
+def reset() -> None:
+    """Forget the kernels (the next :func:`kernels` looks for numba again)."""
+    _CACHE.clear()
