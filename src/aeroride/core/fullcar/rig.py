@@ -222,12 +222,12 @@ def _recorded(sim: Simulation, t0: float, duration: float) -> Simulation:
     """The record of ``duration`` [s] from t0: samples t0 <= t < t0 + duration (the half car
     rig's record: a periodic input's period once)."""
     dt = float(sim.time[1] - sim.time[0])
-    keep = (sim.time >= t0 - 1e-9 * dt) & (sim.time < t0 + duration - 1e-9 * dt)
+    a, b = np.searchsorted(sim.time, [t0 - 1e-9 * dt, t0 + duration - 1e-9 * dt])
+    n = sim.time.shape[0]
     cut = {
-        f.name: getattr(sim, f.name)[keep]
+        f.name: getattr(sim, f.name)[a:b]
         for f in dataclasses.fields(sim)
-        if isinstance(getattr(sim, f.name), np.ndarray)
-        and getattr(sim, f.name).shape[:1] == sim.time.shape
+        if isinstance(getattr(sim, f.name), np.ndarray) and getattr(sim, f.name).shape[:1] == (n,)
     }
     cut["time"] = cut["time"] - cut["time"][0]
     return dataclasses.replace(sim, **cut)

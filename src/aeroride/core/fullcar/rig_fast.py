@@ -4,8 +4,8 @@
 As the half car's :mod:`aeroride.core.rig.fast` (whose switch, import and registration of the
 shared pieces this module uses: the bump-stop and element records, the aeromap): the right-hand
 side and the RK4 loop are handed to numba (``register_jitable``) and the entry points compiled
-with ``njit(cache=True)``: one run, many runs in parallel over the runs (``prange``; each run
-its own car, constants, start and road), and the forces at the output samples. numba is
+with ``njit(cache=True)``: one run (the GIL released, so that a batch runs on threads, each run
+its own car, constants, start and road) and the forces at the output samples. numba is
 optional (``pip install aeroride[fast]``) and imported only when a rig run asks for it; without
 it (or with ``AERORIDE_NO_NUMBA=1``) :func:`kernels` returns None and the rig integrates the
 same functions in the interpreter.
@@ -17,10 +17,23 @@ the half car's ``rhs.py`` alone, clear ``src/aeroride/core/fullcar/__pycache__/*
 
 from __future__ import annotations
 
-from aeroride.core.rig import fast as half_fast
-from aeroride.core.rig.fast import Kernels
+from dataclasses import dataclass
+from typing import Any
 
-__all__ = ["available", "kernels", "reset"]
+from aeroride.core.rig import fast as half_fast
+
+__all__ = ["Kernels", "available", "kernels", "reset"]
+
+
+@dataclass(frozen=True)
+class Kernels:
+    """The compiled entry points: ``run_one`` (:func:`~aeroride.core.fullcar.rig_rhs.rk4_run`
+    on arrays, the GIL released, so that runs go in parallel on threads) and ``loads``
+    (:func:`~aeroride.core.fullcar.rig_rhs.sample_forces`)."""
+
+    run_one: Any
+    loads: Any
+
 
 _CACHE: dict[str, Kernels | None] = {}
 
@@ -31,14 +44,14 @@ def _build() -> Kernels:
 
     from aeroride.core.fullcar import rig_rhs as r
 
-    for fn in (r._pick, r._add, r._element_forces, r._tyre, r._damping, r._aero, r.forces,
-               r._derivative, r.rk4_run):  # fmt: skip
+    pieces = (r._pick, r._add, r._element_forces, r._tyre, r._damping, r._aero, r.forces)
+    pieces += (r._rate, r._derivative, r._stage, r._rk4_sum, r._state, r._put, r.rk4_run)
+    for fn in pieces:
         register_jitable(fn)
-    r.prange = numba.prange  # range in the interpreter; a parallel loop when compiled
-    run_one = numba.njit(cache=True, nogil=True)(r.rk4_run)
-    run_many = numba.njit(cache=True, parallel=True)(r.rk4_runs)
-    loads = numba.njit(cache=True, nogil=True)(r.sample_forces)
-    return Kernels(run_one=run_one, run_many=run_many, loads=loads)
+    # no reference counting (_nrt=False): the kernels allocate nothing, and the counts of the
+    # arrays handed from function to function were two thirds of the run time
+    opts = {"cache": True, "nogil": True, "_nrt": False}
+    return Kernels(run_one=numba.njit(**opts)(r.rk4_run), loads=numba.njit(**opts)(r.sample_forces))
 
 
 def kernels() -> Kernels | None:

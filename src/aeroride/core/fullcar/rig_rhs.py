@@ -51,18 +51,15 @@ from aeroride.core.rig.rhs import (
 __all__ = [
     "FULL_PARAMETER_NAMES",
     "N_FORCES",
+    "N_SAMPLE",
     "RUN_NAMES",
     "forces",
     "parameters",
     "rk4_run",
-    "rk4_runs",
     "run_constants",
     "sample_forces",
     "table",
 ]
-
-# numba.prange when aeroride.core.fullcar.rig_fast compiles rk4_runs; range in the interpreter
-prange = range
 
 _H = half.N_PARAMETERS  # the half car's parameters come first (its aero entries are read)
 FULL_PARAMETER_NAMES = (
@@ -92,6 +89,7 @@ RUN_NAMES = (
 )  # fmt: skip
 N_FORCES = 17  # forces(): Q (7), contact loads (4), suspension increments (4), aero (2)
 N_STATE = 14
+N_SAMPLE = 24  # rk4_run's output per sample: the state, then the loads (forces()[7:])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -216,9 +214,11 @@ def _element_forces(tab, s0, s1, s2, s3, w0, w1, w2, w3):
     return f0, f1, f2, f3, g0, g1
 
 
-def _tyre(p, road, o, x, c, lift_off):
-    """Contact load and its increment on the static load [N] of corner c."""
-    ft = p[_KT + c] * (road[o + c] - x[3 + c]) + p[_CT + c] * (road[o + 4 + c] - x[10 + c])
+def _tyre(p, road, o, c, z, v, lift_off):
+    """Contact load and its increment on the static load [N] of corner c, its wheel at
+    height z [m] rising at v [m/s] (scalars, not the state: a tuple indexed by a variable is
+    slow compiled)."""
+    ft = p[_KT + c] * (road[o + c] - z) + p[_CT + c] * (road[o + 4 + c] - v)
     fc = p[_FC0 + c] + ft
     if lift_off and fc < 0.0:
         fc = 0.0
@@ -244,11 +244,11 @@ def _aero(p, tab, const, x):
     return const[0] * czf, const[0] * (cz - czf)
 
 
-def forces(p, tab, const, x, road, j, out) -> None:
+def forces(p, tab, const, x, road, j) -> tuple:
     """The generalised forces and the loads at state ``x`` (14) and road sample j.
 
     ``p`` :func:`parameters`, ``tab`` :func:`table`, ``const`` :func:`run_constants`; ``road``
-    8 numbers per sample. Writes ``out`` (:data:`N_FORCES`): Q (7) [N, N*m], the contact loads
+    8 numbers per sample. Returns :data:`N_FORCES` numbers: Q (7) [N, N*m], the contact loads
     (4) [N], the suspension force increments at the wheels (4) [N], the aero loads (2) [N].
     """
     zs, ph, th, vs, vp, vt = x[0], x[1], x[2], x[7], x[8], x[9]
@@ -271,101 +271,106 @@ def forces(p, tab, const, x, road, j, out) -> None:
     fs3 = p[_K + 3] * s3 + _damping(p, 3, w0, w1, w2, w3) + e3 + hr - br
     lift = p[20] > 0.5
     o = 8 * j
-    fc0, ft0 = _tyre(p, road, o, x, 0, lift)
-    fc1, ft1 = _tyre(p, road, o, x, 1, lift)
-    fc2, ft2 = _tyre(p, road, o, x, 2, lift)
-    fc3, ft3 = _tyre(p, road, o, x, 3, lift)
+    fc0, ft0 = _tyre(p, road, o, 0, x[3], x[10], lift)
+    fc1, ft1 = _tyre(p, road, o, 1, x[4], x[11], lift)
+    fc2, ft2 = _tyre(p, road, o, 2, x[5], x[12], lift)
+    fc3, ft3 = _tyre(p, road, o, 3, x[6], x[13], lift)
     faf, far = _aero(p, tab, const, x)
     b0 = fs0 - 0.5 * faf
     b1 = fs1 - 0.5 * faf
     b2 = fs2 - 0.5 * far
     b3 = fs3 - 0.5 * far
-    out[0] = b0 + b1 + b2 + b3
-    out[1] = p[_X] * b0 + p[_X + 1] * b1 + p[_X + 2] * b2 + p[_X + 3] * b3
-    out[2] = p[_Y] * b0 + p[_Y + 1] * b1 + p[_Y + 2] * b2 + p[_Y + 3] * b3
-    out[2] = out[2] + const[5] * th + const[6]
-    out[3], out[4], out[5], out[6] = ft0 - fs0, ft1 - fs1, ft2 - fs2, ft3 - fs3
-    out[7], out[8], out[9], out[10] = fc0, fc1, fc2, fc3
-    out[11], out[12], out[13], out[14] = fs0, fs1, fs2, fs3
-    out[15], out[16] = faf, far
+    roll = p[_Y] * b0 + p[_Y + 1] * b1 + p[_Y + 2] * b2 + p[_Y + 3] * b3
+    return (
+        b0 + b1 + b2 + b3,
+        p[_X] * b0 + p[_X + 1] * b1 + p[_X + 2] * b2 + p[_X + 3] * b3,
+        roll + const[5] * th + const[6],
+        ft0 - fs0, ft1 - fs1, ft2 - fs2, ft3 - fs3,
+        fc0, fc1, fc2, fc3,
+        fs0, fs1, fs2, fs3,
+        faf, far,
+    )  # fmt: skip
 
 
-def _derivative(p, tab, const, xs, road, j, f, d) -> None:
-    """The state's rate ``d`` (14) at ``xs`` and road sample j (``f``: forces' scratch)."""
-    forces(p, tab, const, xs, road, j, f)
-    for i in range(7):
-        d[i] = xs[7 + i]
-        d[7 + i] = f[i] * p[_INV_M + i]
+def _rate(p, x, f) -> tuple:
+    """The state's rate (14) at ``x`` from its forces ``f``: the velocities, then M^-1 Q."""
+    o = _INV_M
+    return (
+        x[7], x[8], x[9], x[10], x[11], x[12], x[13],
+        f[0] * p[o], f[1] * p[o + 1], f[2] * p[o + 2], f[3] * p[o + 3],
+        f[4] * p[o + 4], f[5] * p[o + 5], f[6] * p[o + 6],
+    )  # fmt: skip
 
 
-def rk4_run(p, tab, const, x0, road, h: float, n_steps: int, every: int, out, work) -> int:
+def _derivative(p, tab, const, x, road, j) -> tuple:
+    """The state's rate (14) at ``x`` and road sample j."""
+    return _rate(p, x, forces(p, tab, const, x, road, j))
+
+
+def _stage(x, a, d) -> tuple:
+    """``x + a*d`` of two states (14)."""
+    return (x[0] + a * d[0], x[1] + a * d[1], x[2] + a * d[2], x[3] + a * d[3], x[4] + a * d[4], x[5] + a * d[5], x[6] + a * d[6], x[7] + a * d[7], x[8] + a * d[8], x[9] + a * d[9], x[10] + a * d[10], x[11] + a * d[11], x[12] + a * d[12], x[13] + a * d[13])  # fmt: skip  # noqa: E501
+
+
+def _rk4_sum(x, h6, d1, d2, d3, d4) -> tuple:
+    """RK4's ``x + h/6 (d1 + 2 (d2 + d3) + d4)`` (14)."""
+    return (x[0] + h6 * (d1[0] + 2.0 * (d2[0] + d3[0]) + d4[0]), x[1] + h6 * (d1[1] + 2.0 * (d2[1] + d3[1]) + d4[1]), x[2] + h6 * (d1[2] + 2.0 * (d2[2] + d3[2]) + d4[2]), x[3] + h6 * (d1[3] + 2.0 * (d2[3] + d3[3]) + d4[3]), x[4] + h6 * (d1[4] + 2.0 * (d2[4] + d3[4]) + d4[4]), x[5] + h6 * (d1[5] + 2.0 * (d2[5] + d3[5]) + d4[5]), x[6] + h6 * (d1[6] + 2.0 * (d2[6] + d3[6]) + d4[6]), x[7] + h6 * (d1[7] + 2.0 * (d2[7] + d3[7]) + d4[7]), x[8] + h6 * (d1[8] + 2.0 * (d2[8] + d3[8]) + d4[8]), x[9] + h6 * (d1[9] + 2.0 * (d2[9] + d3[9]) + d4[9]), x[10] + h6 * (d1[10] + 2.0 * (d2[10] + d3[10]) + d4[10]), x[11] + h6 * (d1[11] + 2.0 * (d2[11] + d3[11]) + d4[11]), x[12] + h6 * (d1[12] + 2.0 * (d2[12] + d3[12]) + d4[12]), x[13] + h6 * (d1[13] + 2.0 * (d2[13] + d3[13]) + d4[13]))  # fmt: skip  # noqa: E501
+
+
+def _state(v, o: int) -> tuple:
+    """The 14 numbers of ``v`` from ``v[o]`` as a state."""
+    return (v[o], v[o + 1], v[o + 2], v[o + 3], v[o + 4], v[o + 5], v[o + 6], v[o + 7], v[o + 8], v[o + 9], v[o + 10], v[o + 11], v[o + 12], v[o + 13])  # fmt: skip  # noqa: E501
+
+
+def _put(out, o: int, x, f) -> bool:
+    """Write the state x (14) and the loads of its forces f (contact 4, suspension 4, aero 2)
+    to ``out[o:o + 24]`` if the state is finite; whether it was."""
+    chk = x[0] + x[1] + x[2] + x[3] + x[4] + x[5] + x[6] + x[7] + x[8] + x[9] + x[10] + x[11] + x[12] + x[13]  # fmt: skip  # noqa: E501
+    if chk - chk != 0.0:
+        return False
+    out[o], out[o + 1], out[o + 2], out[o + 3], out[o + 4], out[o + 5], out[o + 6] = x[:7]
+    out[o + 7], out[o + 8], out[o + 9], out[o + 10], out[o + 11], out[o + 12], out[o + 13] = x[7:]
+    out[o + 14], out[o + 15], out[o + 16], out[o + 17], out[o + 18] = f[7:12]
+    out[o + 19], out[o + 20], out[o + 21], out[o + 22], out[o + 23] = f[12:]
+    return True
+
+
+def rk4_run(p, tab, const, x0, road, h: float, n_steps: int, every: int, out) -> int:
     """Fixed-step RK4 of one run; road samples on the half-step grid (2 n_steps + 1, 8 each).
 
-    The states before steps 0, every, 2 every, ... are written to the flat ``out`` (14 per
-    sample); a sample that is not finite stops the run there (the rest of ``out`` is left as
-    it was, NaN). ``work`` is six rows of at least 17 numbers (scratch). Returns the number of
-    samples written.
+    Before steps 0, every, 2 every, ... the state (14) and its loads (contact 4, suspension
+    increments 4, aero 2: :func:`forces`, the first stage's) are written to the flat ``out``
+    (:data:`N_SAMPLE` per sample); a state that is not finite stops the run there (the rest of
+    ``out`` is left as it was). Returns the number of samples written. The state is a tuple,
+    not an array: this loop is the rig's run time (four right-hand sides per step).
     """
-    x, xs, k1, k2, k3, k4 = work[0], work[1], work[2], work[3], work[4], work[5]
-    f = work[6]
-    for m in range(N_STATE):
-        x[m] = x0[m]
+    x = _state(x0, 0)
     hh = 0.5 * h
     h6 = h / 6.0
     k_out = 0
     for i in range(n_steps + 1):
+        j = 2 * i
+        f = forces(p, tab, const, x, road, j)
         if i % every == 0:
-            chk = 0.0
-            for m in range(N_STATE):
-                chk += x[m]
-            if chk - chk != 0.0:
+            if not _put(out, N_SAMPLE * k_out, x, f):
                 return k_out
-            o = N_STATE * k_out
-            for m in range(N_STATE):
-                out[o + m] = x[m]
             k_out += 1
         if i == n_steps:
             break
-        j = 2 * i
-        _derivative(p, tab, const, x, road, j, f, k1)
-        for m in range(N_STATE):
-            xs[m] = x[m] + hh * k1[m]
-        _derivative(p, tab, const, xs, road, j + 1, f, k2)
-        for m in range(N_STATE):
-            xs[m] = x[m] + hh * k2[m]
-        _derivative(p, tab, const, xs, road, j + 1, f, k3)
-        for m in range(N_STATE):
-            xs[m] = x[m] + h * k3[m]
-        _derivative(p, tab, const, xs, road, j + 2, f, k4)
-        for m in range(N_STATE):
-            x[m] = x[m] + h6 * (k1[m] + 2.0 * (k2[m] + k3[m]) + k4[m])
+        d1 = _rate(p, x, f)
+        d2 = _derivative(p, tab, const, _stage(x, hh, d1), road, j + 1)
+        d3 = _derivative(p, tab, const, _stage(x, hh, d2), road, j + 1)
+        d4 = _derivative(p, tab, const, _stage(x, h, d3), road, j + 2)
+        x = _rk4_sum(x, h6, d1, d2, d3, d4)
     return k_out
 
 
-def rk4_runs(ps, tabs, tab_at, consts, x0s, road, road_at, n_steps, h: float, every: int, out, out_at, done, work) -> None:  # fmt: skip  # noqa: E501
-    """:func:`rk4_run` over runs r (in parallel when compiled), each on its own slices.
-
-    Run r: parameters ``ps[r]``, table ``tabs[tab_at[r]:tab_at[r + 1]]``, constants
-    ``consts[r]``, start ``x0s[r]``, road ``road`` from ``road_at[r]`` (8 (2 n_steps[r] + 1)
-    numbers), samples written to ``out`` from ``out_at[r]``, scratch ``work[r]``; ``done[r]``
-    the samples written.
-    """
-    for r in prange(consts.shape[0]):
-        a = road_at[r]
-        b = a + 8 * (2 * n_steps[r] + 1)
-        o = out_at[r]
-        m = N_STATE * (n_steps[r] // every + 1)
-        tab = tabs[tab_at[r] : tab_at[r + 1]]
-        done[r] = rk4_run(
-            ps[r], tab, consts[r], x0s[r], road[a:b], h, n_steps[r], every, out[o : o + m], work[r]
-        )
-
-
-def sample_forces(p, tab, const, x, road, out, f) -> None:
+def sample_forces(p, tab, const, x, road, out) -> None:
     """:func:`forces` at n samples: states ``x`` flat (14 per sample), road 8 per sample, the
-    forces written to the flat ``out`` (:data:`N_FORCES` per sample); ``f`` scratch (17)."""
-    n = len(x) // N_STATE
-    for i in range(n):
-        forces(p, tab, const, x[N_STATE * i : N_STATE * (i + 1)], road, i, f)
-        for k in range(N_FORCES):
-            out[N_FORCES * i + k] = f[k]
+    forces written to the flat ``out`` (:data:`N_FORCES` per sample)."""
+    for i in range(len(x) // N_STATE):
+        f = forces(p, tab, const, _state(x, N_STATE * i), road, i)
+        o = N_FORCES * i
+        out[o], out[o + 1], out[o + 2], out[o + 3], out[o + 4], out[o + 5], out[o + 6] = f[:7]
+        out[o + 7], out[o + 8], out[o + 9], out[o + 10] = f[7:11]
+        out[o + 11], out[o + 12], out[o + 13], out[o + 14], out[o + 15], out[o + 16] = f[11:]

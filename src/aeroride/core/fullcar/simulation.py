@@ -18,8 +18,9 @@ result are those of ``generalised_forces`` itself at the output samples.
 from __future__ import annotations
 
 import math
-import threading
+import os
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -201,15 +202,15 @@ def _sample(p, tab, const, x: np.ndarray, road: np.ndarray, kernel=None) -> np.n
     (n, 8): the forces (n, 17), compiled with ``kernel``, else in the interpreter."""
     n = x.shape[0]
     if kernel is not None:
-        out = np.full(rig_rhs.N_FORCES * n, np.nan)
+        out = np.empty(rig_rhs.N_FORCES * n)  # every sample is written
         x, road = np.ascontiguousarray(x).ravel(), np.ascontiguousarray(road).ravel()
-        kernel.loads(p, tab, const, x, road, out, np.zeros(rig_rhs.N_FORCES))
+        kernel.loads(p, tab, const, x, road, out)
         return out.reshape(n, rig_rhs.N_FORCES)
     res = [math.nan] * (rig_rhs.N_FORCES * n)
     args = (p.tolist(), tab.tolist(), const.tolist(), x.ravel().tolist(), road.ravel().tolist())
     with np.errstate(all="ignore"):
         try:
-            rig_rhs.sample_forces(*args, res, [0.0] * rig_rhs.N_FORCES)
+            rig_rhs.sample_forces(*args, res)
         except (OverflowError, ZeroDivisionError):
             pass  # a state that has diverged: NaN from there on
     return np.array(res).reshape(n, rig_rhs.N_FORCES)
@@ -326,40 +327,37 @@ def _check(spec: RunSpec, dt: float, max_step: float) -> None:
 
 
 def _integrate(k, runs: list[_Prepared], roads, n_steps, h, every, parallel) -> list[np.ndarray]:
-    """RK4 of each run: in the interpreter (k None), compiled run after run (the GIL released),
-    or compiled in parallel over the runs (``parallel``, from the main thread only)."""
+    """RK4 of each run: in the interpreter (k None), or compiled, run after run or on threads
+    (``parallel``: the compiled loop releases the GIL)."""
     n_out = [n // every + 1 for n in n_steps]
     if k is None:
         out = []
         for r, road, n, m in zip(runs, roads, n_steps, n_out, strict=True):
-            rows = [math.nan] * (14 * m)
-            work = [[0.0] * rig_rhs.N_FORCES for _ in range(7)]
+            rows = [math.nan] * (rig_rhs.N_SAMPLE * m)
             args = (r.p.tolist(), r.tab.tolist(), r.const.tolist(), r.q0.tolist() + [0.0] * 7)
             try:
-                rig_rhs.rk4_run(*args, road.ravel().tolist(), h, n, every, rows, work)
+                rig_rhs.rk4_run(*args, road.ravel().tolist(), h, n, every, rows)
             except (OverflowError, ZeroDivisionError):
                 pass  # diverged: the rest of the record is NaN
-            out.append(np.array(rows).reshape(-1, 14))
+            out.append(np.array(rows).reshape(-1, rig_rhs.N_SAMPLE))
         return out
-    flat = np.full(14 * sum(n_out), np.nan)
-    out_at = 14 * np.concatenate([[0], np.cumsum(n_out)[:-1]]).astype(np.int64)
-    x0s = np.array([np.concatenate([r.q0, np.zeros(7)]) for r in runs])
-    work = np.zeros((len(runs), 7, rig_rhs.N_FORCES))
-    main = threading.current_thread() is threading.main_thread()
-    if len(runs) == 1 or not (parallel and main):
-        for i, (r, road, n) in enumerate(zip(runs, roads, n_steps, strict=True)):
-            rows = flat[out_at[i] : out_at[i] + 14 * n_out[i]]
-            k.run_one(r.p, r.tab, r.const, x0s[i], np.ascontiguousarray(road).ravel(), h, n,
-                      every, rows, work[i])  # fmt: skip
+    out = [np.empty(rig_rhs.N_SAMPLE * m) for m in n_out]
+
+    def one(i: int) -> None:
+        r = runs[i]
+        x0 = np.concatenate([r.q0, np.zeros(7)])
+        road = np.ascontiguousarray(roads[i], dtype=float).ravel()
+        done = k.run_one(r.p, r.tab, r.const, x0, road, h, n_steps[i], every, out[i])
+        out[i][rig_rhs.N_SAMPLE * done :] = np.nan  # diverged: NaN from there on
+
+    workers = min(len(runs), os.cpu_count() or 1) if parallel else 1
+    if workers > 1:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(one, range(len(runs))))
     else:
-        tab_at = np.cumsum([0] + [r.tab.size for r in runs]).astype(np.int64)
-        road_at = np.cumsum([0] + [road.size for road in roads[:-1]]).astype(np.int64)
-        k.run_many(np.array([r.p for r in runs]), np.concatenate([r.tab for r in runs]), tab_at,
-                   np.array([r.const for r in runs]), x0s,
-                   np.concatenate([np.ravel(road) for road in roads]), road_at,
-                   np.asarray(n_steps, dtype=np.int64), h, every, flat, out_at,
-                   np.zeros(len(runs), dtype=np.int64), work)  # fmt: skip
-    return [flat[o : o + 14 * m].reshape(-1, 14) for o, m in zip(out_at, n_out, strict=True)]
+        for i in range(len(runs)):
+            one(i)
+    return [o.reshape(-1, rig_rhs.N_SAMPLE) for o in out]
 
 
 def run_many(
@@ -376,9 +374,9 @@ def run_many(
 
     ``compiled``: the numba-compiled RK4 (:mod:`aeroride.core.fullcar.rig_fast`) or the
     interpreter, the same functions and results to rounding; default compiled when numba is
-    installed, True without it a RigError. ``parallel``: compiled runs in parallel over the
-    runs on numba's threads, from the main thread only (off by default, as the half car's rig:
-    a process forked from one that used numba's threads must not use them). ``roads``: the
+    installed, True without it a RigError. ``parallel``: compiled runs in parallel on a thread
+    per core (the compiled loop releases the GIL; no numba threading layer, so forked workers
+    may use it too). ``roads``: the
     posts already sampled on the half-step grid, (2 n + 1, 8) per run, in place of ``wheels``.
     """
     for spec in specs:
@@ -406,7 +404,7 @@ def run_many(
             raise ConvergenceError(
                 f"full-car simulation at {to_kph(s.speed):.0f} km/h diverged: use a shorter step"
             )
-        out.append(_result(s, r, x, road[:: 2 * every], dt, k))
+        out.append(_result(s, r, x, road[:: 2 * every], dt))
     return out
 
 
@@ -449,21 +447,21 @@ def run(
     return sims if batch is not None else sims[0]
 
 
-def _result(spec: RunSpec, r: _Prepared, x, road, dt, kernel) -> Simulation:
-    """The time history of a run, its loads from the right-hand side it was stepped with."""
+def _result(spec: RunSpec, r: _Prepared, x, road, dt) -> Simulation:
+    """The time history of a run (``x``: :func:`~aeroride.core.fullcar.rig_rhs.rk4_run`'s
+    samples, the states and the loads of the right-hand side it was stepped with)."""
     full = spec.full
-    f = _sample(r.p, r.tab, r.const, x, road, kernel)
     t_map = model.travel_map(full)
     return Simulation(
         time=dt * np.arange(x.shape[0]),
         q=x[:, :7],
-        contact_load=f[:, 7:11],
+        contact_load=x[:, 14:18],
         road=road[:, :4],
         speed=float(spec.speed),
-        dq=x[:, 7:],
+        dq=x[:, 7:14],
         road_rate=road[:, 4:],
-        suspension_load=f[:, 11:15],
-        aero_load=f[:, 15:17],
+        suspension_load=x[:, 18:22],
+        aero_load=x[:, 22:24],
         static_ride_height=full.static_ride_height,
         travel_map=t_map,
         body_points=model.body_points(full),
