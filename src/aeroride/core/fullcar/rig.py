@@ -30,7 +30,7 @@ import numpy as np
 
 from aeroride.core.fullcar.car import CORNERS, FullCar
 from aeroride.core.fullcar.quasistatic import sweep
-from aeroride.core.fullcar.simulation import MAX_STEP, Simulation, run
+from aeroride.core.fullcar.simulation import MAX_STEP, RunSpec, Simulation, run, run_many
 from aeroride.errors import InputError
 
 PATTERNS = {
@@ -136,6 +136,8 @@ def sines(
     periods: int = 4,
     settle: float = 1.5,
     max_step: float = MAX_STEP,
+    compiled: bool | None = None,
+    parallel: bool = False,
 ) -> dict[str, SteppedSine]:
     """Stepped sines of several post patterns at several frequencies, in one batch of runs.
 
@@ -155,6 +157,9 @@ def sines(
         periods (the runs last as long as the lowest frequency needs).
     max_step : float
         Longest RK4 step [s].
+    compiled, parallel : bool
+        The compiled RK4 (default when numba is installed) or the interpreter; the runs on a
+        thread per core (:func:`~aeroride.core.fullcar.simulation.run_many`).
     """
     named = dict(patterns) if isinstance(patterns, dict) else {p: p for p in patterns}
     pats = {name: _pattern(p) for name, p in named.items()}
@@ -177,7 +182,8 @@ def sines(
     duration = settle + periods / freqs.min()
     dt = min(max_step, 1.0 / (20 * freqs.max()))
     runs = run(full, speed, duration, wheels, dt=dt, lift_off=False, aero_fixed=fixed,
-               roll_moment=moment, batch=w.size, max_step=max_step)  # fmt: skip
+               roll_moment=moment, batch=w.size, max_step=max_step, compiled=compiled,
+               parallel=parallel)  # fmt: skip
     out = {}
     for i, (name, p) in enumerate(pats.items()):
         loads, coords = [], []
@@ -241,29 +247,80 @@ def rig_run(
     aero="map",
     step: float = 1e-3,
     lift_off: bool = True,
+    compiled: bool | None = None,
 ) -> RigRun:
     """Run the car on the four posts of ``inp`` (:mod:`aeroride.core.fullcar.inputs`).
 
     The run starts at the quasi-static state of the speed (of the held loads with actuators),
     simulates the input's warm-up, and records ``inp.duration`` seconds, output every ``step``
-    [s] (RK4 steps of at most 1 ms).
+    [s] (RK4 steps of at most 1 ms). ``compiled``: the numba-compiled RK4 (default when numba
+    is installed) or the interpreter, the same functions (:mod:`~aeroride.core.fullcar.rig_rhs`).
     """
-    a = rig_aero(aero)
-    fixed, moment = actuator_loads(full, speed, a)
-    warm = float(inp.warmup)
+    return rig_runs(full, speed, [inp], aero=aero, step=step, lift_off=lift_off,
+                    compiled=compiled)[0]  # fmt: skip
 
+
+def _many(value, n: int, name: str) -> list:
+    """``value`` as a list of n (one value for all, or a sequence of n)."""
+    if not isinstance(value, list | tuple | np.ndarray):
+        return [value] * n
+    out = list(value)
+    if len(out) != n:
+        raise InputError(f"rig_runs(): {len(out)} {name} for {n} runs")
+    return out
+
+
+def rig_runs(
+    full,
+    speeds,
+    inputs,
+    *,
+    aero="map",
+    step: float = 1e-3,
+    lift_off: bool = True,
+    compiled: bool | None = None,
+    parallel: bool = True,
+) -> list[RigRun]:
+    """Several rig runs: each its own car (set-up), speed and post input.
+
+    ``full``, ``speeds`` [m/s], ``inputs`` and ``aero``: one for all or one per run (a
+    sequence). The runs are those of :func:`rig_run`, integrated together: compiled, on a
+    thread per core (``parallel``), else in the interpreter one after the other.
+    """
+    many = [x for x in (full, speeds, inputs, aero) if isinstance(x, list | tuple | np.ndarray)]
+    n = max([len(x) for x in many], default=1)
+    fulls, vs = _many(full, n, "cars"), _many(speeds, n, "speeds")
+    inps, aeros = _many(inputs, n, "inputs"), [rig_aero(a) for a in _many(aero, n, "aero")]
+    specs = []
+    for f, v, inp, a in zip(fulls, vs, inps, aeros, strict=True):
+        fixed, moment = actuator_loads(f, float(v), a)
+        warm = float(inp.warmup)
+        wheels = _shifted(inp, warm)
+        specs.append(RunSpec(f, float(v), warm + float(inp.duration), wheels, lift_off, fixed,
+                             moment))  # fmt: skip
+    sims = run_many(specs, dt=step, compiled=compiled, parallel=parallel)
+    rows = zip(fulls, inps, sims, aeros, strict=True)
+    return [_rig_result(f, inp, sim, a, lift_off) for f, inp, sim, a in rows]
+
+
+def _shifted(inp, warm: float):
     def wheels(t):
         return inp.sample(np.asarray(t, dtype=float) - warm)
 
-    sim = run(full, speed, warm + float(inp.duration), wheels, dt=step, lift_off=lift_off,
-              aero_fixed=fixed, roll_moment=moment)  # fmt: skip
-    zero = np.zeros((1, 4))
-    eq = sim.equilibrium[None, :]
+    return wheels
+
+
+def _rig_result(full: FullCar, inp, sim: Simulation, a: RigAero, lift_off: bool) -> RigRun:
+    """The :class:`RigRun` of a run: its record after the warm-up and its quasi-static state."""
     from aeroride.core.fullcar import model
 
-    _, fc0 = model.generalised_forces(full, speed, eq, 0 * eq, zero, zero, lift_off=lift_off)
+    zero = np.zeros((1, 4))
+    eq = sim.equilibrium[None, :]
+    _, fc0 = model.generalised_forces(full, sim.speed, eq, 0 * eq, zero, zero,
+                                      lift_off=lift_off)  # fmt: skip
     h0 = full.static_ride_height + sim.equilibrium @ model.body_points(full).T
-    return RigRun(inp.kind, inp, _recorded(sim, warm, float(inp.duration)), fc0[0], h0, a)
+    rec = _recorded(sim, float(inp.warmup), float(inp.duration))
+    return RigRun(inp.kind, inp, rec, fc0[0], h0, a)
 
 
 def single_post_kerb(
@@ -277,6 +334,7 @@ def single_post_kerb(
     duration: float = 0.6,
     aero="map",
     dt: float = 5e-4,
+    compiled: bool | None = None,
 ) -> Simulation:
     """One post strikes one wheel: a raised-cosine rise to ``height`` [m] in ``rise`` [s],
     held ``hold`` [s], and back; the other three posts stay still."""
@@ -297,7 +355,7 @@ def single_post_kerb(
         return height * shape * sel, height * (rate_up + rate_down) * sel
 
     return run(full, speed, duration, wheels, dt=dt, lift_off=True, aero_fixed=fixed,
-               roll_moment=moment)  # fmt: skip
+               roll_moment=moment, compiled=compiled)  # fmt: skip
 
 
 def linear_sines(full: FullCar, speed: float, patterns, freq, *, aero="map") -> dict:
