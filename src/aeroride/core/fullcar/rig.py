@@ -31,6 +31,7 @@ import numpy as np
 from aeroride.core.fullcar.car import CORNERS, FullCar
 from aeroride.core.fullcar.quasistatic import sweep
 from aeroride.core.fullcar.simulation import MAX_STEP, RunSpec, Simulation, run, run_many
+from aeroride.core.fullcar.simulation import _steps as sim_steps
 from aeroride.errors import InputError
 
 PATTERNS = {
@@ -118,10 +119,13 @@ class SteppedSine:
 
 
 def _amplitude(t, y, f):
-    """Complex amplitude of the f-Hz part of y (t, k): y ~ Re(Y e^{j 2 pi f t}) + const."""
+    """Complex amplitude of the f-Hz part of y (t, k): y ~ Re(Y e^{j 2 pi f t}) + const.
+
+    Least squares by its normal equations (cos, sin and 1 over whole periods are nearly
+    orthogonal: a well-conditioned 3 x 3 system)."""
     w = 2 * np.pi * f
     basis = np.stack([np.cos(w * t), np.sin(w * t), np.ones_like(t)], axis=1)
-    coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+    coef = np.linalg.solve(basis.T @ basis, basis.T @ y)
     return coef[0] - 1j * coef[1]
 
 
@@ -175,15 +179,17 @@ def sines(
     w = 2 * np.pi * np.tile(freqs, len(pats))  # (P*F,) runs: pattern-major
     amp = np.repeat(grid, freqs.size, axis=0) * np.tile(amps, len(pats))[:, None]  # (P*F, 4)
 
-    def wheels(t):
-        t = np.asarray(t, dtype=float)[:, None, None]
-        return amp * np.sin(w[:, None] * t), amp * w[:, None] * np.cos(w[:, None] * t)
-
     duration = settle + periods / freqs.min()
     dt = min(max_step, 1.0 / (20 * freqs.max()))
-    runs = run(full, speed, duration, wheels, dt=dt, lift_off=False, aero_fixed=fixed,
-               roll_moment=moment, batch=w.size, max_step=max_step, compiled=compiled,
-               parallel=parallel)  # fmt: skip
+    spec = RunSpec(full, float(speed), float(duration), None, False, fixed, moment)  # type: ignore[arg-type]
+    n_out, every, h = sim_steps(duration, dt, w.size, max_step)
+    wt = np.multiply.outer(0.5 * h * np.arange(2 * n_out * every + 1), w)  # (t, runs)
+    up, rate = np.sin(wt), w * np.cos(wt)  # each run's posts: its sine times its pattern
+    roads = [np.concatenate([np.multiply.outer(up[:, j], amp[j]),
+                             np.multiply.outer(rate[:, j], amp[j])], axis=1)
+             for j in range(w.size)]  # fmt: skip
+    runs = run_many([spec] * w.size, dt=dt, max_step=max_step, compiled=compiled,
+                    parallel=parallel, roads=roads)  # fmt: skip
     out = {}
     for i, (name, p) in enumerate(pats.items()):
         loads, coords = [], []
@@ -192,8 +198,10 @@ def sines(
             keep = sim.time >= settle
             # a sine input sin(wt) = Re(-j e^{jwt}): divide by -j*amplitude for the unit response
             scale = 1.0 / (-1j * amps[j])
-            loads.append(_amplitude(sim.time[keep], sim.contact_load[keep], f) * scale)
-            coords.append(_amplitude(sim.time[keep], sim.q[keep], f) * scale)
+            y = np.concatenate([sim.contact_load[keep], sim.q[keep]], axis=1)
+            fit = _amplitude(sim.time[keep], y, f) * scale
+            loads.append(fit[:4])
+            coords.append(fit[4:])
         out[name] = SteppedSine(freqs, p, np.array(loads), np.array(coords))
     return out
 

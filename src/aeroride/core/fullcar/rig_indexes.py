@@ -331,6 +331,7 @@ def full_rig_test(
     weights: Mapping[str, float] | None = None,
     references: Mapping[str, float] | None = None,
     tyre_damping=None,
+    compiled: bool | None = None,
 ) -> FullRigTest:
     """The full car's rig test at one speed: two-track road, stepped sines, kerb strike.
 
@@ -341,7 +342,8 @@ def full_rig_test(
     (amplitude v / (2 pi f), the half car's sweep); the kerb strike is the seed's, on
     ``kerb_side`` (``both``: the half car's), ``kerb_height`` [m] over ``kerb_ramp`` [m] of
     road, recorded ``kerb_settle`` [s] after the rear strike. ``aero`` and ``step`` [s] as
-    :func:`~aeroride.core.fullcar.rig.rig_run`.
+    :func:`~aeroride.core.fullcar.rig.rig_run`; ``compiled`` the numba-compiled RK4 (default
+    when numba is installed) or the interpreter.
     """
     from aeroride.core.road import iso8608
 
@@ -349,7 +351,7 @@ def full_rig_test(
     if unknown or not inputs:
         raise InputError(f"rig inputs {inputs}: expected some of {', '.join(RUN_KINDS)}")
     check_weights(weights, references)  # refused before anything runs
-    kw = dict(aero=aero, step=step)
+    kw = dict(aero=aero, step=step, compiled=compiled)
     road_run = sine_res = kerb_run = None
     if "road" in inputs:
         inp = profile or road_tracks(
@@ -360,7 +362,8 @@ def full_rig_test(
     if "sine" in inputs:
         f = np.asarray(sine_freq, dtype=float)
         amp = sine_amplitude if sine_velocity is None else sine_velocity / (2 * np.pi * f)
-        sine_res = sines(full, speed, SINE_PATTERNS, f, amplitude=amp, aero=aero, max_step=step)
+        sine_res = sines(full, speed, SINE_PATTERNS, f, amplitude=amp, aero=aero, max_step=step,
+                         compiled=compiled)  # fmt: skip
     if "kerb" in inputs:
         inp = kerb_tracks(full, speed, side=kerb_side, height=kerb_height, ramp_length=kerb_ramp,
                           settle=kerb_settle)  # fmt: skip
