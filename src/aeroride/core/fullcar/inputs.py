@@ -59,13 +59,20 @@ class PostInput:
     description: str = ""
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray]:
+        posts = self.posts(t)
+        return posts[:, :4], posts[:, 4:]
+
+    def posts(self, t) -> np.ndarray:
+        """The post heights [m] and rates [m/s] side by side, (len(t), 8): FL, FR, RL, RR,
+        then their rates (the rig's road samples)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        u, du = np.zeros((t.size, 4)), np.zeros((t.size, 4))
+        out = np.zeros((t.size, 8))
         for side, inp in ((0, self.left), (1, self.right)):
             if inp is not None:
                 a, b = inp.sample(t)
-                u[:, [side, side + 2]], du[:, [side, side + 2]] = a, b
-        return u, du
+                out[:, side], out[:, side + 2] = a[:, 0], a[:, 1]
+                out[:, 4 + side], out[:, 6 + side] = b[:, 0], b[:, 1]
+        return out
 
 
 @dataclass(frozen=True, eq=False)

@@ -312,9 +312,14 @@ def rig_runs(
 
 
 def _shifted(inp, warm: float):
+    """The posts of ``inp`` from its warm-up on: ``wheels(t)`` of the rig's clock, with the
+    input's ``posts`` (the 8 columns at once) as ``wheels.posts`` where it has them."""
+
     def wheels(t):
         return inp.sample(np.asarray(t, dtype=float) - warm)
 
+    if hasattr(inp, "posts"):
+        wheels.posts = lambda t: inp.posts(np.asarray(t, dtype=float) - warm)  # type: ignore[attr-defined]
     return wheels
 
 

@@ -395,7 +395,12 @@ def run_many(
     if roads is None:
         roads = []
         for s, n in zip(specs, n_steps, strict=True):
-            u, du = (np.asarray(a, dtype=float) for a in s.wheels(0.5 * h * np.arange(2 * n + 1)))
+            t = 0.5 * h * np.arange(2 * n + 1)
+            posts = getattr(s.wheels, "posts", None)  # (len(t), 8) at once, when it can
+            if posts is not None:
+                roads.append(posts(t))
+                continue
+            u, du = (np.asarray(a, dtype=float) for a in s.wheels(t))
             roads.append(np.concatenate([u, du], axis=-1))
     states = _integrate(k, runs, roads, n_steps, h, every, parallel)
     out = []
