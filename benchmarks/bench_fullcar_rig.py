@@ -98,26 +98,32 @@ def one_run(full, duration: float, repeat: int) -> None:
         "interpreter": _best(lambda: sim._integrate(None, [prep], [road], [n], h, 1, False), 1),
     }
     whole = {
-        "compiled": _best(lambda: rig_run(full, V, inp, compiled=True), repeat)[0],
-        "interpreter": _best(lambda: rig_run(full, V, inp, compiled=False), 1)[0],
+        "compiled": _best(lambda: rig_run(full, V, inp, compiled=True), repeat),
+        "interpreter": _best(lambda: rig_run(full, V, inp, compiled=False), 1),
     }
     for name, (w, _, cpu) in kernel.items():
+        ww, _, wc = whole[name]
         print(
-            f"  {name:11s} RK4 {w:7.3f} s -> {rig_s / w:7.0f} rig-s/wall-s ({rig_s / cpu:5.0f} "
-            f"per CPU-s); whole rig_run() {whole[name]:6.3f} s -> "
-            f"{rig_s / whole[name]:6.0f} rig-s/wall-s"
+            f"  {name:11s} RK4 {w:7.3f} s -> {rig_s / w:6.0f} rig-s/wall-s ({rig_s / cpu:5.0f} "
+            f"per CPU-s); whole rig_run() {ww:6.3f} s -> {rig_s / ww:5.0f} rig-s/wall-s "
+            f"({rig_s / wc:5.0f} per CPU-s)"
         )
     ratio = kernel["interpreter"][0] / kernel["compiled"][0]
     a, b = kernel["compiled"][1][0], kernel["interpreter"][1][0]
     diff = np.abs(a - b).max() / np.abs(b).max()
     print(
         f"  ratio compiled / interpreter: RK4 {ratio:.0f}x, whole call "
-        f"{whole['interpreter'] / whole['compiled']:.0f}x; largest difference of the states "
-        f"and loads {diff:.1e} of the largest value"
+        f"{whole['interpreter'][0] / whole['compiled'][0]:.0f}x; largest difference of the "
+        f"states and loads {diff:.1e} of the largest value"
     )
-    rate = rig_s / whole["compiled"]
-    print(f"  goal >= {GOAL:.0f} rig-s/wall-s for the whole compiled run: "
-          f"{'met' if rate >= GOAL else 'NOT met'} ({rate:.0f})")  # fmt: skip
+    for what, (w, _, cpu) in (("RK4", kernel["compiled"]), ("whole run", whole["compiled"])):
+        ok = "met" if rig_s / w >= GOAL else f"not met on the wall clock at load {load():.1f}"
+        print(f"  goal >= {GOAL:.0f} rig-s/wall-s, {what}: {ok} ({rig_s / w:.0f} per wall-s, "
+              f"{rig_s / cpu:.0f} per CPU-s)")  # fmt: skip
+
+
+def load() -> float:
+    return os.getloadavg()[0]
 
 
 def batches(full, n_setups: int, duration: float) -> None:
