@@ -3,16 +3,18 @@
 The equations of :mod:`aeroride.core.fullcar.model` (springs, bump stops, bars, dampers, tyres
 with optional lift-off, aero with the induced angle) are integrated from the quasi-static state
 at a constant speed by classical RK4 at a fixed step, with the wheel inputs sampled exactly at
-the stage times (half steps), vectorised over a batch of runs (one car, one speed). The road is
-given per track (left, right) as a function of the distance travelled; the rear wheels meet it
-one wheelbase later.
+the stage times (half steps), run by run (:func:`run` for a batch of one car at one speed,
+:func:`run_many` for runs of different cars, speeds and records). The road is given per track
+(left, right) as a function of the distance travelled; the rear wheels meet it one wheelbase
+later.
 
-The integrator's right-hand side (:func:`make_forces`) is the model's
-:func:`~aeroride.core.fullcar.model.generalised_forces` with the constant parts formed once (the
-travel and body-point maps, the damping matrix, the corners grouped by their elements, the
-core's bump-stop interpolants evaluated for the force only); the tests check the two against
-each other at random states with bump stops, bars, lift-off and aero active. The loads of a
-result are those of ``generalised_forces`` itself at the output samples.
+The right-hand side and the RK4 loop are :mod:`aeroride.core.fullcar.rig_rhs`, compiled by
+numba when it is installed (:mod:`aeroride.core.fullcar.rig_fast`), else run in the
+interpreter; a result's loads are those the loop formed at the samples. :func:`make_forces`
+evaluates that right-hand side on arrays; the tests hold it to
+:func:`~aeroride.core.fullcar.model.generalised_forces` at random states with bump stops, bars,
+lift-off and aero active (the rig adds the bump stops' hysteresis loops, which the model takes
+on their loading curve).
 """
 
 from __future__ import annotations
