@@ -348,9 +348,9 @@ def test_symmetric_car_on_identical_tracks_scores_the_half_cars_indexes():
     from aeroride.core.rig.indexes import SCORE_NAMES
     from aeroride.io.fullcar import load_full_car
 
-    # linear dampers: the full car's time-domain forces damp with the rate at 0 m/s only (the
-    # knee dampers of the tuned example car would differ, test_kerb_on_both_sides_... above)
-    full, speed, road = _linear_dampers(load_full_car()), 120 / 3.6, aeroride.iso8608("C")
+    # the tuned example car as it is (knee dampers): both rigs integrate the damper curves and
+    # report the suspension loads of their own right-hand sides
+    full, speed, road = load_full_car(), 120 / 3.6, aeroride.iso8608("C")
     lb = full.car.wheelbase
     rk = dict(duration=1.5, scale=0.3, warmup=0.5)
     kk = dict(height=0.02, settle=0.5)
