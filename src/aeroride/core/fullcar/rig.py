@@ -327,6 +327,7 @@ def _rig_result(full: FullCar, inp, sim: Simulation, a: RigAero, lift_off: bool)
     """The :class:`RigRun` of a run: its record after the warm-up and its quasi-static state."""
     from aeroride.core.fullcar import model
 
+    assert sim.equilibrium is not None, "a Simulation of run_many() holds its start"
     zero = np.zeros((1, 4))
     eq = sim.equilibrium[None, :]
     _, fc0 = model.generalised_forces(full, sim.speed, eq, 0 * eq, zero, zero,

@@ -11,8 +11,8 @@ it (or with ``AERORIDE_NO_NUMBA=1``) :func:`kernels` returns None and the rig in
 same functions in the interpreter.
 
 The first call compiles (some seconds) and writes numba's cache next to ``rig_rhs.py``; later
-processes load it. numba's cache follows the source of the file it compiled: after an edit of
-the half car's ``rhs.py`` alone, clear ``src/aeroride/core/fullcar/__pycache__/*.nb*``.
+processes load it. numba's cache watches the file of the function it compiled only; the entry
+points here carry a hash of both right-hand sides' sources, so an edit of either compiles anew.
 """
 
 from __future__ import annotations
@@ -38,20 +38,48 @@ class Kernels:
 _CACHE: dict[str, Kernels | None] = {}
 
 
+def _sources_stamp() -> str:
+    """A hash of the sources the kernels are compiled from: this package's right-hand side and
+    the half car's, whose pieces it calls (numba's cache watches the entry point's file only)."""
+    import hashlib
+    import inspect
+
+    from aeroride.core.fullcar import rig_rhs
+    from aeroride.core.rig import rhs
+
+    digest = hashlib.sha256()
+    for module in (rhs, rig_rhs):
+        digest.update(inspect.getsource(module).encode())
+    return digest.hexdigest()
+
+
 def _build() -> Kernels:
     import numba
     from numba.extending import register_jitable
 
     from aeroride.core.fullcar import rig_rhs as r
 
-    pieces = (r._pick, r._add, r._element_forces, r._tyre, r._damping, r._aero, r.forces)
+    pieces: tuple = (r._pick, r._add, r._element_forces, r._tyre, r._damping, r._aero, r.forces)
     pieces += (r._rate, r._derivative, r._stage, r._rk4_sum, r._state, r._put, r.rk4_run)
-    for fn in pieces:
+    for fn in (*pieces, r.sample_forces):
         register_jitable(fn)
+    stamp = _sources_stamp()  # in the closures: numba keys its cache on their contents too
+    step, sample = r.rk4_run, r.sample_forces
+
+    def run_one(p, tab, const, x0, road, h, n_steps, every, out):
+        if stamp == "":
+            return -1
+        return step(p, tab, const, x0, road, h, n_steps, every, out)
+
+    def loads(p, tab, const, x, road, out):
+        if stamp == "":
+            return
+        sample(p, tab, const, x, road, out)
+
     # no reference counting (_nrt=False): the kernels allocate nothing, and the counts of the
     # arrays handed from function to function were two thirds of the run time
-    opts = {"cache": True, "nogil": True, "_nrt": False}
-    return Kernels(run_one=numba.njit(**opts)(r.rk4_run), loads=numba.njit(**opts)(r.sample_forces))
+    opts: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": False}
+    return Kernels(run_one=numba.njit(**opts)(run_one), loads=numba.njit(**opts)(loads))
 
 
 def kernels() -> Kernels | None:

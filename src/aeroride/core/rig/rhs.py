@@ -479,7 +479,7 @@ def loads(p: tuple, bump: Seq, qs, inv_v, faf_c, far_c, zs, ph, zf, zr, vs, vp, 
     return fsf, fsr, fcf, fcr, faf, far
 
 
-def aero_coefficients(p: Seq, bump: Seq, dhf: float, dhr: float) -> tuple[float, float]:
+def aero_coefficients(p: Seq | tuple, bump: Seq, dhf: float, dhr: float) -> tuple[float, float]:
     """The front and the total downforce coefficient (Cz_f, Cz) [-] at ride-height deviations
     dhf, dhr [m] from the map's reference, clipped to the window of ``p`` (a
     :func:`car_parameters`, read at its aero entries) and read from the polynomials of ``p`` or
