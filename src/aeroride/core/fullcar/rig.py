@@ -16,7 +16,9 @@ FL, FR, RL, RR):
 :func:`stepped_sine` and :func:`sines` run a sine at each frequency (all frequencies and
 patterns as one batch) and return the complex amplitude of every corner load and coordinate
 (least squares on the periods after the settling time), so the rig's transfer functions are
-measured as a rig measures them.
+measured as a rig measures them. :func:`rig_runs` makes runs of several cars (set-ups), speeds
+and inputs together. The runs are the compiled RK4 of :mod:`aeroride.core.fullcar.rig_rhs`
+when numba is installed, else the same functions in the interpreter (``compiled=``).
 """
 
 from __future__ import annotations
