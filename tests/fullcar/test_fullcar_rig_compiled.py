@@ -127,3 +127,22 @@ def test_without_numba_the_rig_runs_in_the_interpreter(monkeypatch):
         monkeypatch.undo()
         half_fast.reset()
         rig_fast.reset()
+
+
+def test_a_grid_aeromap_is_read_as_the_model_reads_it():
+    # the half car's grid records (bicubic cells) in the full car's right-hand side, both routes,
+    # against model.generalised_forces (the map's own GridAeromap.evaluate) at random states
+    from aeroride.core.fullcar import model
+    from aeroride.core.fullcar.simulation import make_forces
+    from tests.rig.test_rig_grid_aeromap import _grid_car
+
+    base = load_full_car()
+    full = dataclasses.replace(base, car=dataclasses.replace(base.car, aero=_grid_car().aero))
+    rng = np.random.default_rng(1)
+    q, dq = rng.normal(0, 0.005, (50, 7)), rng.normal(0, 0.1, (50, 7))
+    u, du = rng.normal(0, 0.005, (50, 4)), rng.normal(0, 0.1, (50, 4))
+    ref = model.generalised_forces(full, V, q, dq, u, du, lift_off=True)
+    for compiled in (False, True) if rig_fast.available() else (False,):
+        got = make_forces(full, V, aeromap_range=None, compiled=compiled)(q, dq, u, du)
+        np.testing.assert_allclose(got[0], ref[0], rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(got[1], ref[1], rtol=1e-12, atol=1e-9)
