@@ -16,7 +16,9 @@ FL, FR, RL, RR):
 :func:`stepped_sine` and :func:`sines` run a sine at each frequency (all frequencies and
 patterns as one batch) and return the complex amplitude of every corner load and coordinate
 (least squares on the periods after the settling time), so the rig's transfer functions are
-measured as a rig measures them.
+measured as a rig measures them. :func:`rig_runs` makes runs of several cars (set-ups), speeds
+and inputs together. The runs are the compiled RK4 of :mod:`aeroride.core.fullcar.rig_rhs`
+when numba is installed, else the same functions in the interpreter (``compiled=``).
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ import numpy as np
 
 from aeroride.core.fullcar.car import CORNERS, FullCar
 from aeroride.core.fullcar.quasistatic import sweep
-from aeroride.core.fullcar.simulation import MAX_STEP, Simulation, run
+from aeroride.core.fullcar.simulation import MAX_STEP, RunSpec, Simulation, run, run_many
+from aeroride.core.fullcar.simulation import _steps as sim_steps
 from aeroride.errors import InputError
 
 PATTERNS = {
@@ -118,10 +121,13 @@ class SteppedSine:
 
 
 def _amplitude(t, y, f):
-    """Complex amplitude of the f-Hz part of y (t, k): y ~ Re(Y e^{j 2 pi f t}) + const."""
+    """Complex amplitude of the f-Hz part of y (t, k): y ~ Re(Y e^{j 2 pi f t}) + const.
+
+    Least squares by its normal equations (cos, sin and 1 over whole periods are nearly
+    orthogonal: a well-conditioned 3 x 3 system)."""
     w = 2 * np.pi * f
     basis = np.stack([np.cos(w * t), np.sin(w * t), np.ones_like(t)], axis=1)
-    coef = np.linalg.lstsq(basis, y, rcond=None)[0]
+    coef = np.linalg.solve(basis.T @ basis, basis.T @ y)
     return coef[0] - 1j * coef[1]
 
 
@@ -136,6 +142,8 @@ def sines(
     periods: int = 4,
     settle: float = 1.5,
     max_step: float = MAX_STEP,
+    compiled: bool | None = None,
+    parallel: bool = False,
 ) -> dict[str, SteppedSine]:
     """Stepped sines of several post patterns at several frequencies, in one batch of runs.
 
@@ -155,6 +163,9 @@ def sines(
         periods (the runs last as long as the lowest frequency needs).
     max_step : float
         Longest RK4 step [s].
+    compiled, parallel : bool
+        The compiled RK4 (default when numba is installed) or the interpreter; the runs on a
+        thread per core (:func:`~aeroride.core.fullcar.simulation.run_many`).
     """
     named = dict(patterns) if isinstance(patterns, dict) else {p: p for p in patterns}
     pats = {name: _pattern(p) for name, p in named.items()}
@@ -170,14 +181,17 @@ def sines(
     w = 2 * np.pi * np.tile(freqs, len(pats))  # (P*F,) runs: pattern-major
     amp = np.repeat(grid, freqs.size, axis=0) * np.tile(amps, len(pats))[:, None]  # (P*F, 4)
 
-    def wheels(t):
-        t = np.asarray(t, dtype=float)[:, None, None]
-        return amp * np.sin(w[:, None] * t), amp * w[:, None] * np.cos(w[:, None] * t)
-
     duration = settle + periods / freqs.min()
     dt = min(max_step, 1.0 / (20 * freqs.max()))
-    runs = run(full, speed, duration, wheels, dt=dt, lift_off=False, aero_fixed=fixed,
-               roll_moment=moment, batch=w.size, max_step=max_step)  # fmt: skip
+    spec = RunSpec(full, float(speed), float(duration), None, False, fixed, moment)  # type: ignore[arg-type]
+    n_out, every, h = sim_steps(duration, dt, w.size, max_step)
+    wt = np.multiply.outer(0.5 * h * np.arange(2 * n_out * every + 1), w)  # (t, runs)
+    up, rate = np.sin(wt), w * np.cos(wt)  # each run's posts: its sine times its pattern
+    roads = [np.concatenate([np.multiply.outer(up[:, j], amp[j]),
+                             np.multiply.outer(rate[:, j], amp[j])], axis=1)
+             for j in range(w.size)]  # fmt: skip
+    runs = run_many([spec] * w.size, dt=dt, max_step=max_step, compiled=compiled,
+                    parallel=parallel, roads=roads)  # fmt: skip
     out = {}
     for i, (name, p) in enumerate(pats.items()):
         loads, coords = [], []
@@ -186,8 +200,10 @@ def sines(
             keep = sim.time >= settle
             # a sine input sin(wt) = Re(-j e^{jwt}): divide by -j*amplitude for the unit response
             scale = 1.0 / (-1j * amps[j])
-            loads.append(_amplitude(sim.time[keep], sim.contact_load[keep], f) * scale)
-            coords.append(_amplitude(sim.time[keep], sim.q[keep], f) * scale)
+            y = np.concatenate([sim.contact_load[keep], sim.q[keep]], axis=1)
+            fit = _amplitude(sim.time[keep], y, f) * scale
+            loads.append(fit[:4])
+            coords.append(fit[4:])
         out[name] = SteppedSine(freqs, p, np.array(loads), np.array(coords))
     return out
 
@@ -222,12 +238,12 @@ def _recorded(sim: Simulation, t0: float, duration: float) -> Simulation:
     """The record of ``duration`` [s] from t0: samples t0 <= t < t0 + duration (the half car
     rig's record: a periodic input's period once)."""
     dt = float(sim.time[1] - sim.time[0])
-    keep = (sim.time >= t0 - 1e-9 * dt) & (sim.time < t0 + duration - 1e-9 * dt)
+    a, b = np.searchsorted(sim.time, [t0 - 1e-9 * dt, t0 + duration - 1e-9 * dt])
+    n = sim.time.shape[0]
     cut = {
-        f.name: getattr(sim, f.name)[keep]
+        f.name: getattr(sim, f.name)[a:b]
         for f in dataclasses.fields(sim)
-        if isinstance(getattr(sim, f.name), np.ndarray)
-        and getattr(sim, f.name).shape[:1] == sim.time.shape
+        if isinstance(getattr(sim, f.name), np.ndarray) and getattr(sim, f.name).shape[:1] == (n,)
     }
     cut["time"] = cut["time"] - cut["time"][0]
     return dataclasses.replace(sim, **cut)
@@ -241,29 +257,86 @@ def rig_run(
     aero="map",
     step: float = 1e-3,
     lift_off: bool = True,
+    compiled: bool | None = None,
 ) -> RigRun:
     """Run the car on the four posts of ``inp`` (:mod:`aeroride.core.fullcar.inputs`).
 
     The run starts at the quasi-static state of the speed (of the held loads with actuators),
     simulates the input's warm-up, and records ``inp.duration`` seconds, output every ``step``
-    [s] (RK4 steps of at most 1 ms).
+    [s] (RK4 steps of at most 1 ms). ``compiled``: the numba-compiled RK4 (default when numba
+    is installed) or the interpreter, the same functions (:mod:`~aeroride.core.fullcar.rig_rhs`).
     """
-    a = rig_aero(aero)
-    fixed, moment = actuator_loads(full, speed, a)
-    warm = float(inp.warmup)
+    return rig_runs(full, speed, [inp], aero=aero, step=step, lift_off=lift_off,
+                    compiled=compiled)[0]  # fmt: skip
+
+
+def _many(value, n: int, name: str) -> list:
+    """``value`` as a list of n (one value for all, or a sequence of n)."""
+    if not isinstance(value, list | tuple | np.ndarray):
+        return [value] * n
+    out = list(value)
+    if len(out) != n:
+        raise InputError(f"rig_runs(): {len(out)} {name} for {n} runs")
+    return out
+
+
+def rig_runs(
+    full,
+    speeds,
+    inputs,
+    *,
+    aero="map",
+    step: float = 1e-3,
+    lift_off: bool = True,
+    compiled: bool | None = None,
+    parallel: bool = True,
+) -> list[RigRun]:
+    """Several rig runs: each its own car (set-up), speed and post input.
+
+    ``full``, ``speeds`` [m/s], ``inputs`` and ``aero``: one for all or one per run (a
+    sequence). The runs are those of :func:`rig_run`, integrated together: compiled, on a
+    thread per core (``parallel``), else in the interpreter one after the other.
+    """
+    many = [x for x in (full, speeds, inputs, aero) if isinstance(x, list | tuple | np.ndarray)]
+    n = max([len(x) for x in many], default=1)
+    fulls, vs = _many(full, n, "cars"), _many(speeds, n, "speeds")
+    inps, aeros = _many(inputs, n, "inputs"), [rig_aero(a) for a in _many(aero, n, "aero")]
+    specs = []
+    for f, v, inp, a in zip(fulls, vs, inps, aeros, strict=True):
+        fixed, moment = actuator_loads(f, float(v), a)
+        warm = float(inp.warmup)
+        wheels = _shifted(inp, warm)
+        specs.append(RunSpec(f, float(v), warm + float(inp.duration), wheels, lift_off, fixed,
+                             moment))  # fmt: skip
+    sims = run_many(specs, dt=step, compiled=compiled, parallel=parallel)
+    rows = zip(fulls, inps, sims, aeros, strict=True)
+    return [_rig_result(f, inp, sim, a, lift_off) for f, inp, sim, a in rows]
+
+
+def _shifted(inp, warm: float):
+    """The posts of ``inp`` from its warm-up on: ``wheels(t)`` of the rig's clock, with the
+    input's ``posts`` (the 8 columns at once) as ``wheels.posts`` where it has them."""
 
     def wheels(t):
         return inp.sample(np.asarray(t, dtype=float) - warm)
 
-    sim = run(full, speed, warm + float(inp.duration), wheels, dt=step, lift_off=lift_off,
-              aero_fixed=fixed, roll_moment=moment)  # fmt: skip
-    zero = np.zeros((1, 4))
-    eq = sim.equilibrium[None, :]
+    if hasattr(inp, "posts"):
+        wheels.posts = lambda t: inp.posts(np.asarray(t, dtype=float) - warm)  # type: ignore[attr-defined]
+    return wheels
+
+
+def _rig_result(full: FullCar, inp, sim: Simulation, a: RigAero, lift_off: bool) -> RigRun:
+    """The :class:`RigRun` of a run: its record after the warm-up and its quasi-static state."""
     from aeroride.core.fullcar import model
 
-    _, fc0 = model.generalised_forces(full, speed, eq, 0 * eq, zero, zero, lift_off=lift_off)
+    assert sim.equilibrium is not None, "a Simulation of run_many() holds its start"
+    zero = np.zeros((1, 4))
+    eq = sim.equilibrium[None, :]
+    _, fc0 = model.generalised_forces(full, sim.speed, eq, 0 * eq, zero, zero,
+                                      lift_off=lift_off)  # fmt: skip
     h0 = full.static_ride_height + sim.equilibrium @ model.body_points(full).T
-    return RigRun(inp.kind, inp, _recorded(sim, warm, float(inp.duration)), fc0[0], h0, a)
+    rec = _recorded(sim, float(inp.warmup), float(inp.duration))
+    return RigRun(inp.kind, inp, rec, fc0[0], h0, a)
 
 
 def single_post_kerb(
@@ -277,6 +350,7 @@ def single_post_kerb(
     duration: float = 0.6,
     aero="map",
     dt: float = 5e-4,
+    compiled: bool | None = None,
 ) -> Simulation:
     """One post strikes one wheel: a raised-cosine rise to ``height`` [m] in ``rise`` [s],
     held ``hold`` [s], and back; the other three posts stay still."""
@@ -297,7 +371,7 @@ def single_post_kerb(
         return height * shape * sel, height * (rate_up + rate_down) * sel
 
     return run(full, speed, duration, wheels, dt=dt, lift_off=True, aero_fixed=fixed,
-               roll_moment=moment)  # fmt: skip
+               roll_moment=moment, compiled=compiled)  # fmt: skip
 
 
 def linear_sines(full: FullCar, speed: float, patterns, freq, *, aero="map") -> dict:
