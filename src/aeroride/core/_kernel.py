@@ -275,6 +275,91 @@ def _psd_row(omega, acc, d, e, er, ei, scale, g, out_psd):
         p1[k] = (hr * hr + hi * hi) * gk
 
 
+def _pair_x(w, p, q):
+    """``1/(q - w**2 + j p w)`` as (real, imag)."""
+    dr = q - w * w
+    di = p * w
+    s = 1.0 / (dr * dr + di * di)
+    return dr * s, -di * s
+
+
+def _pair_term(w, xr, xi, ar, ai, br, bi):
+    """``(a jw + b) (xr + j xi)`` as (real, imag): one pair's share of one entry."""
+    nr = br - ai * w
+    ni = bi + ar * w
+    return nr * xr - ni * xi, nr * xi + ni * xr
+
+
+def _entry(w, x, c):
+    """One entry's sum over the four pairs; ``c`` its 16 coefficients (ar, ai, br, bi) x 4."""
+    r0, i0 = _nb_pair_term(w, x[0], x[1], c[0], c[1], c[2], c[3])
+    r1, i1 = _nb_pair_term(w, x[2], x[3], c[4], c[5], c[6], c[7])
+    r2, i2 = _nb_pair_term(w, x[4], x[5], c[8], c[9], c[10], c[11])
+    r3, i3 = _nb_pair_term(w, x[6], x[7], c[12], c[13], c[14], c[15])
+    return ((r0 + r1) + r2) + r3, ((i0 + i1) + i2) + i3
+
+
+def _coefficients(a, b, c):
+    """The 16 coefficients (ar, ai, br, bi per pair) of entry ``c`` as a tuple."""
+    return (
+        a[0, c].real,
+        a[0, c].imag,
+        b[0, c].real,
+        b[0, c].imag,
+        a[1, c].real,
+        a[1, c].imag,
+        b[1, c].real,
+        b[1, c].imag,
+        a[2, c].real,
+        a[2, c].imag,
+        b[2, c].real,
+        b[2, c].imag,
+        a[3, c].real,
+        a[3, c].imag,
+        b[3, c].real,
+        b[3, c].imag,
+    )
+
+
+def _psd_row4(omega, p, q, a, b, d, e, er, ei, scale, g, out_psd):
+    """:func:`_accumulate_pair` of four pairs and :func:`_psd_row` in one loop: the usual case
+    (eight states, four pairs), the same operations in the same order (the same result), with
+    the pairs' coefficients in registers and no accumulator written to memory."""
+    c0, c1 = _nb_coefficients(a, b, 0), _nb_coefficients(a, b, 1)
+    c2, c3 = _nb_coefficients(a, b, 2), _nb_coefficients(a, b, 3)
+    p0, p1, p2, p3 = p[0], p[1], p[2], p[3]
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    d0, d1, d2, d3 = d[0], d[1], d[2], d[3]
+    e0, e1, e2, e3 = e[0], e[1], e[2], e[3]
+    ps0, ps1 = out_psd[0], out_psd[1]
+    for k in range(omega.size):
+        w = omega[k]
+        x = (
+            *_nb_pair_x(w, p0, q0),
+            *_nb_pair_x(w, p1, q1),
+            *_nb_pair_x(w, p2, q2),
+            *_nb_pair_x(w, p3, q3),
+        )
+        h0r, h0i = _nb_entry(w, x, c0)
+        h1r, h1i = _nb_entry(w, x, c1)
+        h2r, h2i = _nb_entry(w, x, c2)
+        h3r, h3i = _nb_entry(w, x, c3)
+        gk = scale * g[k]
+        ps0[k] = (
+            _nb_delayed_power(h0r + d0, h0i + w * e0, h1r + d1, h1i + w * e1, er[k], ei[k]) * gk
+        )
+        ps1[k] = (
+            _nb_delayed_power(h2r + d2, h2i + w * e2, h3r + d3, h3i + w * e3, er[k], ei[k]) * gk
+        )
+
+
+def _delayed_power(h0r, h0i, h1r, h1i, er, ei):
+    """``|h0 + h1 (er + j ei)|**2``."""
+    hr = h0r + (h1r * er - h1i * ei)
+    hi = h0i + (h1r * ei + h1i * er)
+    return hr * hr + hi * hi
+
+
 def _weigh_row(psd, weights, out):
     """``out[j, o] = sum_k weights[j, k] psd[o, k]``."""
     for j in range(weights.shape[0]):
@@ -306,12 +391,17 @@ def _sums_loops(omega, p, q, a, b, d, e, tau, scale, shape, weights):
     for i in range(m):
         if scale[i] == 0.0:
             continue  # at rest: the road PSD is zero
-        acc[:, :] = 0.0
-        for j in range(npair):
-            _nb_accumulate_pair(omega, p[i, j], q[i, j], a[i, j], b[i, j], acc)
         _nb_delay_row(omega, tau[i], uniform, er, ei)
         row = 0 if shape.shape[0] == 1 else i
-        _nb_psd_row(omega, acc, d[i], e[i], er, ei, scale[i], shape[row], psd)
+        if npair == 4:
+            _nb_psd_row4(
+                omega, p[i], q[i], a[i], b[i], d[i], e[i], er, ei, scale[i], shape[row], psd
+            )
+        else:
+            acc[:, :] = 0.0
+            for j in range(npair):
+                _nb_accumulate_pair(omega, p[i, j], q[i, j], a[i, j], b[i, j], acc)
+            _nb_psd_row(omega, acc, d[i], e[i], er, ei, scale[i], shape[row], psd)
         _nb_weigh_row(psd, weights, out[i])
     return out
 
@@ -322,6 +412,12 @@ _nb_delay_row = _delay_row
 _nb_accumulate_pair = _accumulate_pair
 _nb_psd_row = _psd_row
 _nb_weigh_row = _weigh_row
+_nb_psd_row4 = _psd_row4
+_nb_pair_x = _pair_x
+_nb_pair_term = _pair_term
+_nb_entry = _entry
+_nb_coefficients = _coefficients
+_nb_delayed_power = _delayed_power
 
 _COMPILED: dict = {}
 
@@ -341,6 +437,9 @@ def _numba_kernel():
             g["_nb_delay_row"] = jit(_delay_row)
             g["_nb_accumulate_pair"] = jit(_accumulate_pair)
             g["_nb_psd_row"] = jit(_psd_row)
+            for name in ("pair_x", "pair_term", "entry", "coefficients", "delayed_power"):
+                g[f"_nb_{name}"] = jit(g[f"_{name}"])
+            g["_nb_psd_row4"] = jit(_psd_row4)
             # the quadrature sums may be reordered (positive terms: the order moves the result
             # by rounding only), which lets them vectorise too
             g["_nb_weigh_row"] = numba.njit(

@@ -16,10 +16,12 @@ from aeroride.errors import InputError
 
 __all__ = [
     "PiecewiseCubic",
+    "SpringTable",
     "axle_damper_force",
     "axle_force",
     "bump_stop_force",
     "element_force",
+    "spring_table",
     "wheel_forces",
 ]
 
@@ -196,6 +198,111 @@ def axle_force(axle: Axle, s):
     if force is None:  # an axle without springs carries nothing
         return np.zeros_like(s), np.zeros_like(s)
     return force, rate
+
+
+class SpringTable:
+    """Every spring element of a car as one column ("channel") of arrays, for one evaluation of
+    all of them at once (:meth:`evaluate`): the same arithmetic as :func:`element_force` and
+    :func:`bump_stop_force` element by element, with a handful of array operations in place of
+    some twenty per element (the quasi-static sweep evaluates its state about fifteen times).
+    Built by :func:`spring_table`, kept per set of elements.
+    """
+
+    def __init__(self, axles: tuple[Axle, Axle]) -> None:
+        elements = [(i, e) for i, axle in enumerate(axles) for e in axle.springs]
+        self.axle = np.array([i for i, _ in elements], dtype=int)  # (E,) axle of each channel
+        self.stop = np.array([e.bump_stop is not None for _, e in elements], dtype=bool)
+        self.mr = np.array([e.motion_ratio for _, e in elements], dtype=float)
+        self.gap = np.array([e.bump_stop_gap for _, e in elements], dtype=float)
+        self.rate = np.array([e.rate for _, e in elements], dtype=float)
+        self.n_mr = np.array([e.count * e.motion_ratio for _, e in elements], dtype=float)
+        self.n_mr2 = np.array([e.count * e.motion_ratio**2 for _, e in elements], dtype=float)
+        # the bump stops' tables side by side: piece columns of (c3 .. c0, dc2 .. dc0) and their
+        # left breaks; channel j's pieces start at first[j] (a zero piece for no bump stop)
+        coef, left, self.breaks = [np.zeros((7, 1))], [np.zeros(1)], []
+        first, ends = [], []
+        for _, e in elements:
+            if e.bump_stop is None:
+                first.append(0)
+                ends.append((1.0, 0.0, 0.0))
+                self.breaks.append(None)
+                continue
+            breaks, c, x_end, f_end, k_end = _table(e.bump_stop)
+            first.append(sum(x.size for x in left))
+            coef.append(c)
+            left.append(breaks[:-1])
+            ends.append((x_end, f_end, k_end))
+            self.breaks.append(breaks)
+        self.coef = np.ascontiguousarray(np.concatenate(coef, axis=1))
+        self.left = np.concatenate(left)
+        self.first = np.array(first, dtype=int)
+        self.x_end, self.f_end, self.k_end = np.array(ends, dtype=float).reshape(-1, 3).T
+        self.per_axle = [np.flatnonzero(self.axle == i) for i in range(2)]
+        self.one_each = bool(self.axle.tolist() == [0, 1])  # one element per axle, in order
+
+    def evaluate(self, s: np.ndarray):
+        """Wheel forces and rates (..., 2), and per channel (..., E) the bump-stop force at the
+        spring and the bump-stop compression (negative: open; -1 without a bump stop), at wheel
+        travels ``s`` (..., 2) [m]."""
+        xs = s[..., self.axle] * self.mr  # spring travel
+        x = xs - self.gap
+        if not self.stop.all():
+            x = np.where(self.stop, x, -1.0)
+        xc = np.minimum(np.maximum(x, 0.0), self.x_end)
+        piece = np.broadcast_to(self.first, x.shape).copy()
+        for j in np.flatnonzero(self.stop):
+            b = self.breaks[j]
+            i = np.minimum(np.searchsorted(b, xc[..., j], side="right") - 1, b.size - 2)
+            piece[..., j] += i
+        ci = self.coef[:, piece]
+        t = xc - self.left[piece]
+        t2 = t * t
+        value = ci[0] + ci[1] * t + ci[2] * t2 + ci[3] * (t2 * t)
+        slope = ci[4] + ci[5] * t + ci[6] * t2
+        beyond = x > self.x_end
+        inside = x > 0.0
+        fb = np.where(
+            beyond, self.f_end + self.k_end * (x - self.x_end), np.where(inside, value, 0.0)
+        )
+        kb = np.where(beyond, self.k_end, np.where(inside, slope, 0.0))
+        force = self.n_mr * (self.rate * xs + fb)
+        rate = self.n_mr2 * (self.rate + kb)
+        if self.one_each:
+            return force, rate, fb, x
+        return self._per_axle(force), self._per_axle(rate), fb, x
+
+    def _per_axle(self, per_channel: np.ndarray) -> np.ndarray:
+        """Channel values summed per axle, in element order (as :func:`axle_force` adds them)."""
+        out = np.zeros((*per_channel.shape[:-1], 2))
+        for i, cols in enumerate(self.per_axle):
+            if cols.size:
+                acc = per_channel[..., cols[0]]
+                for c in cols[1:]:
+                    acc = acc + per_channel[..., c]
+                out[..., i] = acc
+        return out
+
+
+_TABLES: dict = {}  # SpringTable per key of the elements it was built from
+
+
+def spring_table(car: Car) -> SpringTable:
+    """The :class:`SpringTable` of a car's springs and bump stops, kept per set of elements
+    (count, motion ratio, rate, gap and bump stop of each: all that the table is made of)."""
+    axles = (car.front, car.rear)
+    key = tuple(
+        tuple((e.count, e.motion_ratio, e.rate, e.bump_stop_gap, e.bump_stop) for e in a.springs)
+        for a in axles
+    )
+    try:
+        table = _TABLES.get(key)
+    except TypeError:  # an unhashable element: built each time
+        return SpringTable(axles)
+    if table is None:
+        if len(_TABLES) >= 256:
+            _TABLES.clear()
+        table = _TABLES[key] = SpringTable(axles)
+    return table
 
 
 def wheel_forces(car: Car, s) -> tuple[np.ndarray, np.ndarray]:

@@ -123,7 +123,18 @@ def _determinant(jac: np.ndarray) -> np.ndarray:
 
 def _newton(car: Car, q: np.ndarray, s: np.ndarray, tol: float, max_iter: int):
     """Newton's method with a backtracking line search on all speeds at once: the travels, the
-    state evaluated there (nothing is evaluated twice) and the largest residual per speed."""
+    state evaluated there (nothing is evaluated twice) and the largest residual per speed.
+
+    With numba, cars with polynomial aeromaps take the compiled twin (:func:`_scalar_newton`),
+    the same iteration speed by speed."""
+    fast = _fast_newton(car, q, s, tol, max_iter)
+    if fast is not None:
+        return fast
+    return _numpy_newton(car, q, s, tol, max_iter)
+
+
+def _numpy_newton(car: Car, q: np.ndarray, s: np.ndarray, tol: float, max_iter: int):
+    """:func:`_newton` in numpy, vectorised over the speeds."""
     st = _state(car, s, q)
     norm = np.abs(st.r).max(axis=1)
     for _ in range(max_iter):
@@ -149,6 +160,216 @@ def _newton(car: Car, q: np.ndarray, s: np.ndarray, tol: float, max_iter: int):
             lam = np.where(ok, lam, 0.5 * lam)
         s, st, norm = trial, st_t, norm_t
     return s, st, norm
+
+
+# --------------------------------------------------------------------------------------------
+# the same Newton, speed by speed, in scalar code that numba compiles (one evaluation of the
+# state costs ~1 us there against ~80 us of small-array numpy): the arithmetic of _state and
+# _newton in the same order, so that both routes give the same travels (the tests compare them)
+
+
+def _scalar_springs(t, brk, coef, s0, s1):
+    """Wheel forces and rates (f0, f1, k0, k1) of the channels ``t`` (:func:`_scalar_tables`)
+    at wheel travels s0, s1: :meth:`aeroride.core.elements.SpringTable.evaluate` per channel,
+    summed per axle in element order."""
+    f0 = f1 = k0 = k1 = 0.0
+    for j in range(t.shape[0]):
+        rear = t[j, 0] > 0.5
+        xs = (s1 if rear else s0) * t[j, 2]
+        x = xs - t[j, 3]
+        fb = 0.0
+        kb = 0.0
+        if t[j, 1] > 0.5:  # a bump stop
+            fb, kb = _nb_stop(t[j], brk, coef, x)
+        force = t[j, 5] * (t[j, 4] * xs + fb)
+        rate = t[j, 6] * (t[j, 4] + kb)
+        first = t[j, 13] > 0.5  # the axle's first element: its sum starts here
+        if rear:
+            f1, k1 = (force, rate) if first else (f1 + force, k1 + rate)
+        else:
+            f0, k0 = (force, rate) if first else (f0 + force, k0 + rate)
+    return f0, f1, k0, k1
+
+
+def _scalar_stop(row, brk, coef, x):
+    """Force and rate of one channel's bump stop at compression ``x`` from contact, as
+    :func:`aeroride.core.elements.bump_stop_force` (the PCHIP inside its table, linear beyond)."""
+    x_end = row[7]
+    if x > x_end:
+        return row[8] + row[9] * (x - x_end), row[9]
+    if not x > 0.0:
+        return 0.0, 0.0
+    b0, nb = int(row[10]), int(row[11])
+    lo, hi = 0, nb
+    while lo < hi:  # bisect_right over the breaks, as numpy.searchsorted(side="right")
+        mid = (lo + hi) // 2
+        if x < brk[b0 + mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    i = min(lo - 1, nb - 2)
+    piece = int(row[12]) + i
+    u = x - brk[b0 + i]
+    u2 = u * u
+    value = coef[0, piece] + coef[1, piece] * u + coef[2, piece] * u2 + coef[3, piece] * (u2 * u)
+    return value, coef[4, piece] + coef[5, piece] * u + coef[6, piece] * u2
+
+
+def _scalar_poly(c, dhf, dhr):
+    """A :class:`~aeroride.core.car.Polynomial2` ``c`` (c0, f, r, ff, rr, fr): the value and the
+    gradient, in the order of its ``value`` and ``gradient``."""
+    v = c[0] + c[1] * dhf + c[2] * dhr + c[3] * dhf**2 + c[4] * dhr**2 + c[5] * dhf * dhr
+    gf = c[1] + 2.0 * c[3] * dhf + c[5] * dhr
+    gr = c[2] + 2.0 * c[4] * dhr + c[5] * dhf
+    return v, gf, gr
+
+
+def _scalar_state(t, brk, coef, a, s0, s1, q, out):
+    """:func:`_state` of one speed into ``out`` (fs0, fs1, ks0, ks1, h0, h1, fa0, fa1, r0, r1,
+    j00, j01, j10, j11); ``a`` the aero row of :func:`_scalar_tables`."""
+    fs0, fs1, ks0, ks1 = _nb_springs(t, brk, coef, s0, s1)
+    h0 = a[0] - s0 - fs0 / a[2]
+    h1 = a[1] - s1 - fs1 / a[3]
+    dhf = h0 - a[4]
+    dhr = h1 - a[5]
+    cz, cz_f, cz_r = _nb_poly(a[8:14], dhf, dhr)
+    sh, sh_f, sh_r = _nb_poly(a[14:20], dhf, dhr)
+    if a[6] > 0.5:  # balance: front share of Cz
+        czf = sh * cz
+        dczf0 = sh_f * cz + sh * cz_f
+        dczf1 = sh_r * cz + sh * cz_r
+    else:  # pitch moment: front Cz = Cz - Cm
+        czf = cz - sh
+        dczf0 = cz_f - sh_f
+        dczf1 = cz_r - sh_r
+    czr = cz - czf
+    dczr0 = cz_f - dczf0
+    dczr1 = cz_r - dczf1
+    qs = q * a[7]
+    fa0 = qs * czf
+    fa1 = qs * czr
+    dh0 = -(1.0 + ks0 / a[2])
+    dh1 = -(1.0 + ks1 / a[3])
+    out[0], out[1], out[2], out[3], out[4], out[5] = fs0, fs1, ks0, ks1, h0, h1
+    out[6], out[7], out[8], out[9] = fa0, fa1, fs0 - fa0, fs1 - fa1
+    out[10] = -(qs * dczf0) * dh0 + ks0
+    out[11] = -(qs * dczf1) * dh1
+    out[12] = -(qs * dczr0) * dh0
+    out[13] = -(qs * dczr1) * dh1 + ks1
+
+
+def _scalar_newton(t, brk, coef, a, q, s, tol, max_iter, out):
+    """:func:`_newton` speed by speed: travels ``s`` (n, 2) in place, the final states into
+    ``out`` (n, 15: :func:`_scalar_state`'s fourteen and the largest residual)."""
+    tiny = np.finfo(np.float64).tiny
+    st = np.empty(14)
+    tr = np.empty(14)
+    for n in range(q.size):
+        s0, s1 = s[n, 0], s[n, 1]
+        _nb_state(t, brk, coef, a, s0, s1, q[n], st)
+        norm = max(abs(st[8]), abs(st[9]))
+        for _ in range(max_iter):
+            if not norm > tol:
+                break
+            det = st[10] * st[13] - st[11] * st[12]
+            if det == 0.0:
+                det = tiny
+            d0 = (st[13] * st[8] - st[11] * st[9]) / det
+            d1 = (st[10] * st[9] - st[12] * st[8]) / det
+            lam = 1.0
+            for _ in range(40):  # backtracking: halve the step until the residual decreases
+                t0 = s0 - lam * d0
+                t1 = s1 - lam * d1
+                _nb_state(t, brk, coef, a, t0, t1, q[n], tr)
+                norm_t = max(abs(tr[8]), abs(tr[9]))
+                if norm_t < norm:
+                    break
+                lam = 0.5 * lam
+            s0, s1, norm = t0, t1, norm_t
+            st[:] = tr
+        s[n, 0], s[n, 1] = s0, s1
+        out[n, :14] = st
+        out[n, 14] = norm
+
+
+_nb_springs = _scalar_springs
+_nb_stop = _scalar_stop
+_nb_poly = _scalar_poly
+_nb_state = _scalar_state
+_COMPILED: dict = {}
+
+
+def _compiled_newton():
+    """:func:`_scalar_newton` compiled (numba, cached on disk), or None: no numba, or the
+    contact-load kernel's backend is numpy (:func:`aeroride.core._kernel.backend_in_use`: the
+    command line's single analyses skip numba's start-up)."""
+    from aeroride.core._kernel import backend_in_use
+
+    if backend_in_use() != "numba":
+        return None
+    if "newton" not in _COMPILED:
+        import numba
+
+        jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+        g = globals()
+        g["_nb_stop"], g["_nb_springs"] = jit(_scalar_stop), jit(_scalar_springs)
+        g["_nb_poly"] = jit(_scalar_poly)
+        g["_nb_state"] = jit(_scalar_state)
+        _COMPILED["newton"] = jit(_scalar_newton)
+    return _COMPILED["newton"]
+
+
+def _scalar_tables(car: Car):
+    """The car as the arrays of :func:`_scalar_newton` (channels, breaks, coefficients, aero),
+    or None where it does not apply (a grid aeromap: the numpy route)."""
+    from aeroride.core.car import Polynomial2
+    from aeroride.core.elements import spring_table
+
+    ae = car.aero
+    share = ae.balance if ae.balance is not None else ae.pitch_moment
+    if not (isinstance(ae.downforce, Polynomial2) and isinstance(share, Polynomial2)):
+        return None
+    tab = spring_table(car)
+    brk, first_break = [np.zeros(0)], []
+    for b in tab.breaks:
+        first_break.append(sum(x.size for x in brk))
+        brk.append(np.zeros(2) if b is None else b)
+    rows = np.stack(
+        [tab.axle, tab.stop, tab.mr, tab.gap, tab.rate, tab.n_mr, tab.n_mr2, tab.x_end,
+         tab.f_end, tab.k_end, first_break, [b.size if b is not None else 2 for b in tab.breaks],
+         tab.first, _first_of_axle(tab.axle)],
+        axis=1,
+    ).astype(float)  # fmt: skip
+    aero = [car.front.static_ride_height, car.rear.static_ride_height]
+    aero += [car.front.tyre_rate, car.rear.tyre_rate]
+    aero += [ae.ride_height_reference_front, ae.ride_height_reference_rear]
+    aero += [1.0 if ae.balance is not None else 0.0, ae.reference_area]
+    aero += list(ae.downforce.as_array()) + list(share.as_array())
+    return rows.reshape(-1, 14), np.concatenate(brk), tab.coef, np.array(aero, dtype=float)
+
+
+def _first_of_axle(axle: np.ndarray) -> np.ndarray:
+    """1 for the first channel of each axle, else 0."""
+    out = np.zeros(axle.size)
+    for i in (0, 1):
+        at = np.flatnonzero(axle == i)
+        if at.size:
+            out[at[0]] = 1.0
+    return out
+
+
+def _fast_newton(car: Car, q: np.ndarray, s: np.ndarray, tol: float, max_iter: int):
+    """:func:`_newton` by the compiled scalar route, or None where it does not apply."""
+    newton = _compiled_newton()
+    tables = None if newton is None else _scalar_tables(car)
+    if tables is None:
+        return None
+    s = np.array(s, dtype=float, copy=True)
+    out = np.empty((q.size, 15))
+    newton(*tables, np.ascontiguousarray(q, dtype=float), s, float(tol), int(max_iter), out)
+    jac = out[:, 10:14].reshape(-1, 2, 2)
+    st = _State(out[:, 0:2], out[:, 2:4], out[:, 4:6], out[:, 6:8], out[:, 8:10], jac)
+    return s, st, out[:, 14].copy()
 
 
 def solve_equilibrium(
