@@ -176,28 +176,119 @@ def _unit_modes(r: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return freq, dfreq, np.where(pair, zeta_pair, zeta_real)
 
 
-def unstable_roots(lam: np.ndarray) -> np.ndarray:
-    """bool (n,): any root of the speed's eigenvalues (n, k) in the right half plane."""
-    return np.any(lam.real > UNSTABLE_TOL * np.maximum(np.abs(lam), 1.0), axis=1)
+# --------------------------------------------------------------------------------------------
+# the same assignment, speed by speed, in scalar code that numba compiles: modes() of a usual
+# car costs ~0.4 ms of small-array numpy, most of it the assignment
 
 
-def modes(lin: LinearModel) -> ModesResult:
-    """Natural frequencies, damping ratios and stability at every speed.
+def _scalar_best_upper(share, up, perms):
+    """The oscillatory case of :func:`modes`: the first permutation (dof -> upper root) with the
+    largest sum of the upper roots' shares."""
+    best, best_v = 0, -np.inf
+    for p in range(perms.shape[0]):
+        v = 0.0
+        for d in range(4):
+            v += share[d, up[perms[p, d]]]
+        if v > best_v:
+            best, best_v = p, v
+    return best
 
-    Parameters
-    ----------
-    lin : LinearModel
 
-    Returns
-    -------
-    ModesResult
-    """
-    checks.instance(lin, LinearModel, "modes()", "a LinearModel", "from aeroride.linearise(sweep)")
-    lam, vec = lin.eig  # (n, 8), (n, 8, 8)
-    masses = np.diagonal(lin.M, axis1=1, axis2=2)  # (n, 4)
-    vel = vec[:, 4:, :]  # velocity part (n, 4, 8)
-    energy = masses[:, :, None] * np.abs(vel) ** 2
-    share = energy / energy.sum(axis=1, keepdims=True)  # (n, 4 dof, 8 roots)
+def _scalar_assign(share, lam, perms, pairings, out):
+    """:func:`modes`' choice of the two roots of each DOF, speed by speed, into ``out`` (n, 4, 2):
+    the oscillatory case as :func:`modes` takes it, the others as :func:`_assign_many`. Returns
+    False where a speed fits neither (then :func:`modes` decides in numpy)."""
+    for n in range(lam.shape[0]):
+        im = lam[n].imag
+        up = np.flatnonzero(im > 0)
+        low = np.flatnonzero(im < 0)
+        real = np.flatnonzero(im == 0)
+        nc, nr = up.size, real.size
+        if nc == 4:
+            p = _nb_best_upper(share[n], up, perms)
+            for d in range(4):
+                out[n, d, 0] = out[n, d, 1] = up[perms[p, d]]
+            continue
+        if nr % 2 or nr > 8 or nc != (8 - nr) // 2 or low.size < nc:
+            return False
+        units = np.empty((4, 2), dtype=np.int64)
+        taken = np.zeros(low.size, dtype=np.bool_)
+        for t in range(nc):  # each upper root takes the nearest free lower root, in order
+            j, best = -1, np.inf
+            for m in range(low.size):
+                dist = abs(lam[n, low[m]] - np.conj(lam[n, up[t]]))
+                if not taken[m] and (j < 0 or dist < best):
+                    j, best = m, dist
+            taken[j] = True
+            units[t, 0], units[t, 1] = up[t], low[j]
+        _nb_best_units(share[n], real, units, nc, pairings[nr], perms, out[n])
+    return True
+
+
+def _scalar_best_units(share, real, units, nc, pairings, perms, out):
+    """The first pairing of the real roots and assignment of the units with the largest total
+    share (pairings in :func:`_pairings` order, then the permutations), into ``out`` (4, 2)."""
+    best_v, best_k, best_p = -np.inf, 0, 0
+    for k in range(pairings.shape[0]):
+        for u in range(pairings.shape[1]):
+            units[nc + u, 0] = real[pairings[k, u, 0]]
+            units[nc + u, 1] = real[pairings[k, u, 1]]
+        for p in range(perms.shape[0]):
+            v = 0.0
+            for u in range(4):
+                d = perms[p, u]
+                v += share[d, units[u, 0]] + share[d, units[u, 1]]
+            if v > best_v:
+                best_v, best_k, best_p = v, k, p
+    for u in range(pairings.shape[1]):
+        units[nc + u, 0] = real[pairings[best_k, u, 0]]
+        units[nc + u, 1] = real[pairings[best_k, u, 1]]
+    for u in range(4):
+        out[perms[best_p, u], 0] = units[u, 0]
+        out[perms[best_p, u], 1] = units[u, 1]
+
+
+_nb_best_upper = _scalar_best_upper
+_nb_best_units = _scalar_best_units
+_COMPILED: dict = {}
+
+
+def _compiled_assign():
+    """:func:`_scalar_assign` compiled (numba, cached on disk), or None: no numba, or the
+    contact-load kernel's backend is numpy (:func:`aeroride.core._kernel.backend_in_use`)."""
+    from aeroride.core._kernel import backend_in_use
+
+    if backend_in_use() != "numba":
+        return None
+    if "assign" not in _COMPILED:
+        import numba
+
+        jit = numba.njit(cache=True, nogil=True)
+        g = globals()
+        g["_nb_best_upper"], g["_nb_best_units"] = jit(_scalar_best_upper), jit(_scalar_best_units)
+        _COMPILED["assign"] = jit(_scalar_assign)
+    return _COMPILED["assign"]
+
+
+# _PAIRINGS[nr] for nr = 0 ... 8 as one tuple of int64 arrays (none for odd nr)
+_PAIRING_TUPLE = tuple(
+    np.ascontiguousarray(_PAIRINGS.get(n, np.zeros((0, 0, 2))), dtype=np.int64) for n in range(9)
+)
+
+
+def _compiled_modes(share: np.ndarray, lam: np.ndarray):
+    """(freq, dfreq, zeta) of every speed by the compiled assignment, or None."""
+    assign = _compiled_assign()
+    if assign is None:
+        return None
+    roots = np.empty((lam.shape[0], 4, 2), dtype=np.int64)
+    if not assign(np.ascontiguousarray(share), lam, _PERMUTATIONS, _PAIRING_TUPLE, roots):
+        return None
+    return _unit_modes(np.take_along_axis(lam[:, None], roots, 2))
+
+
+def _numpy_modes(share: np.ndarray, lam: np.ndarray):
+    """(freq, dfreq, zeta) of every speed, the DOFs' roots chosen in numpy."""
     n = lam.shape[0]
     freq = np.zeros((n, 4))
     dfreq = np.zeros((n, 4))
@@ -222,6 +313,33 @@ def modes(lin: LinearModel) -> ModesResult:
         if roots is None:  # a conjugate pair not found as such: the speed-by-speed search
             roots = np.array([_assign(share[k], lam[k]) for k in ks])
         freq[ks], dfreq[ks], zeta[ks] = _unit_modes(np.take_along_axis(lam[ks, None], roots, 2))
+    return freq, dfreq, zeta
+
+
+def unstable_roots(lam: np.ndarray) -> np.ndarray:
+    """bool (n,): any root of the speed's eigenvalues (n, k) in the right half plane."""
+    return np.any(lam.real > UNSTABLE_TOL * np.maximum(np.abs(lam), 1.0), axis=1)
+
+
+def modes(lin: LinearModel) -> ModesResult:
+    """Natural frequencies, damping ratios and stability at every speed.
+
+    Parameters
+    ----------
+    lin : LinearModel
+
+    Returns
+    -------
+    ModesResult
+    """
+    checks.instance(lin, LinearModel, "modes()", "a LinearModel", "from aeroride.linearise(sweep)")
+    lam, vec = lin.eig  # (n, 8), (n, 8, 8)
+    masses = np.diagonal(lin.M, axis1=1, axis2=2)  # (n, 4)
+    vel = vec[:, 4:, :]  # velocity part (n, 4, 8)
+    energy = masses[:, :, None] * np.abs(vel) ** 2
+    share = energy / energy.sum(axis=1, keepdims=True)  # (n, 4 dof, 8 roots)
+    fast = _compiled_modes(share, lam)
+    freq, dfreq, zeta = _numpy_modes(share, lam) if fast is None else fast
     unstable = unstable_roots(lam)
     return ModesResult(
         speed=lin.speed,
