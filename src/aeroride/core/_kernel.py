@@ -446,6 +446,8 @@ def _numba_kernel():
                 cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"}
             )(_weigh_row)
             _COMPILED["kernel"] = jit(_sums_loops)
+            g["_nb_root_order"], g["_nb_residue_row"] = jit(_root_order), jit(_residue_row)
+            _COMPILED["pairs"] = jit(_pair_rows)
     return _COMPILED["kernel"]
 
 
@@ -553,10 +555,96 @@ def fused_sums(
     return _sums_numpy(*args)
 
 
+def _root_order(lam_n, order):
+    """Complex roots first, in order, then the real ones (as :func:`pair_form` sorts them)."""
+    k0 = 0
+    for real in (False, True):
+        for k in range(lam_n.size):
+            if (lam_n[k].imag == 0) == real:
+                order[k0] = k
+                k0 += 1
+
+
+def _residue_row(vec_n, inv_n, cs_n, bb_n, res):
+    """``res[k, 2*o + i] = (Cs v_k)_o (w_k B)_i`` of one speed (:func:`~aeroride.core.response.
+    residues`' layout)."""
+    n8 = vec_n.shape[0]
+    for k in range(n8):
+        for o in range(2):
+            cv = 0j
+            for j in range(n8):
+                cv += cs_n[o, j] * vec_n[j, k]
+            for i in range(2):
+                vb = 0j
+                for j in range(n8):
+                    vb += inv_n[k, j] * bb_n[j, i]
+                res[k, 2 * o + i] = cv * vb
+
+
+_nb_root_order = _root_order  # the compiled ones once numba compiles (as above)
+_nb_residue_row = _residue_row
+
+
+def _pair_rows(lam, vec, inv, cs, bb, ok, p, q, a, b):
+    """:func:`pair_form` of the residues of :func:`aeroride.core.response.residues`, speed by
+    speed into p, q (m, 4) and a, b (m, 4, 4) for the rows ``ok`` (bool (n,)) of the model
+    (eigenvalues ``lam``, eigenvectors ``vec`` and their inverses ``inv``, output map ``cs``
+    (n, 2, 8), input map ``bb`` (n, 8, 2)). Returns whether each of them pairs up (m,)."""
+    n8 = lam.shape[1]
+    good = np.zeros(p.shape[0], dtype=np.bool_)
+    order = np.empty(n8, dtype=np.int64)
+    res = np.empty((n8, 4), dtype=np.complex128)
+    m = 0
+    for n in np.flatnonzero(ok):
+        _nb_root_order(lam[n], order)
+        _nb_residue_row(vec[n], inv[n], cs[n], bb[n], res)
+        fine = n8 % 2 == 0
+        for j in range(n8 // 2):
+            l1, l2 = lam[n, order[2 * j]], lam[n, order[2 * j + 1]]
+            fine = fine and (l1.imag == 0) == (l2.imag == 0)
+            fine = fine and (l1.imag == 0 or (l1.imag > 0 and l2 == np.conj(l1)))
+            p[m, j] = -(l1 + l2).real
+            q[m, j] = (l1 * l2).real
+            for c in range(4):
+                r1, r2 = res[order[2 * j], c], res[order[2 * j + 1], c]
+                a[m, j, c] = r1 + r2
+                b[m, j, c] = -(r1 * l2 + r2 * l1)
+        good[m] = fine
+        m += 1
+    return good
+
+
+def _compiled_pairs(lin):
+    """``(rows, PairForm)`` of :func:`_pairs_of` by the compiled :func:`_pair_rows`."""
+    from aeroride.core.response import _COND_LIMIT
+
+    lam, vec = lin.eig
+    if lam.shape[1] % 2:
+        return None
+    ok, inv = conditioned_inverse(vec, _COND_LIMIT)
+    if inv is None:
+        return None
+    m, half = int(ok.sum()), lam.shape[1] // 2
+    p, q = np.empty((m, half)), np.empty((m, half))
+    a, b = np.empty((m, half, 4), dtype=complex), np.empty((m, half, 4), dtype=complex)
+    cs = np.ascontiguousarray(lin.Cs, dtype=float)
+    bb = np.ascontiguousarray(lin.B, dtype=float)
+    good = _COMPILED["pairs"](lam, vec, inv, cs, bb, ok, p, q, a, b)
+    return np.flatnonzero(ok)[good], PairForm(p[good], q[good], a[good], b[good], good[good])
+
+
 def _pairs_of(lin) -> tuple[np.ndarray, PairForm]:
-    """Rows of ``lin`` that the kernel takes and their pair form (cached on the model)."""
+    """Rows of ``lin`` that the kernel takes and their pair form (cached on the model).
+
+    With numba the residues and their pairs come from one compiled pass (:func:`_pair_rows`,
+    the same algebra as :func:`aeroride.core.response.residues` and :func:`pair_form`, its
+    sums in another order: the pairs agree to rounding)."""
 
     def compute() -> tuple[np.ndarray, PairForm]:
+        if backend_in_use() == "numba" and "pairs" in _COMPILED:
+            fast = _compiled_pairs(lin)
+            if fast is not None:
+                return fast
         from aeroride.core.response import residues
 
         ok, lam, res = residues(lin)
