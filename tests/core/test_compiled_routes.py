@@ -140,3 +140,20 @@ def test_compiled_pairs_are_the_pair_form_of_the_residues(example_linear):
     for name in ("p", "q", "a", "b"):
         got, want = getattr(pairs, name), getattr(ref, name)[ref.ok]
         assert np.abs(got - want).max() <= 1e-14 * np.abs(want).max(), name
+
+
+def test_ride_height_sums_by_the_kernel_are_the_numpy_chain(example_response):
+    from aeroride.core import clearance as C
+
+    lin, freq = example_response.linear, example_response.freq
+    road, lengths = C._tyre_filter(lin, example_response.road)
+    w = np.stack([C.simpson_weights(freq), np.linspace(0.0, 1.0, freq.size)])
+    sums, rest = C._kernel_sums(lin, road, freq, w, lengths)
+    assert rest.size == 0
+    want = C._chain_sums(lin, road, freq, w, lengths)
+    np.testing.assert_allclose(sums, want, rtol=1e-12, atol=1e-30)
+    rows = [2, 17, 46]
+    np.testing.assert_allclose(
+        C._variance_sums(lin, road, freq, w, lengths, rows), want[rows], rtol=1e-12
+    )
+    assert C._kernel_sums(lin, road, freq, w, (0.1, 0.1)) is None  # the tyre filter: numpy

@@ -614,10 +614,13 @@ def _pair_rows(lam, vec, inv, cs, bb, ok, p, q, a, b):
     return good
 
 
-def _compiled_pairs(lin):
-    """``(rows, PairForm)`` of :func:`_pairs_of` by the compiled :func:`_pair_rows`."""
+def _compiled_pairs(lin, cs=None):
+    """``(rows, PairForm)`` of :func:`_pairs_of` by the compiled :func:`_pair_rows`, or None;
+    ``cs`` (n, 2, 8) another pair of output rows than the contact loads ``lin.Cs``."""
     from aeroride.core.response import _COND_LIMIT
 
+    if backend_in_use() != "numba" or "pairs" not in _COMPILED:
+        return None
     lam, vec = lin.eig
     if lam.shape[1] % 2:
         return None
@@ -627,7 +630,7 @@ def _compiled_pairs(lin):
     m, half = int(ok.sum()), lam.shape[1] // 2
     p, q = np.empty((m, half)), np.empty((m, half))
     a, b = np.empty((m, half, 4), dtype=complex), np.empty((m, half, 4), dtype=complex)
-    cs = np.ascontiguousarray(lin.Cs, dtype=float)
+    cs = np.ascontiguousarray(lin.Cs if cs is None else cs, dtype=float)
     bb = np.ascontiguousarray(lin.B, dtype=float)
     good = _COMPILED["pairs"](lam, vec, inv, cs, bb, ok, p, q, a, b)
     return np.flatnonzero(ok)[good], PairForm(p[good], q[good], a[good], b[good], good[good])
@@ -641,10 +644,9 @@ def _pairs_of(lin) -> tuple[np.ndarray, PairForm]:
     sums in another order: the pairs agree to rounding)."""
 
     def compute() -> tuple[np.ndarray, PairForm]:
-        if backend_in_use() == "numba" and "pairs" in _COMPILED:
-            fast = _compiled_pairs(lin)
-            if fast is not None:
-                return fast
+        fast = _compiled_pairs(lin)
+        if fast is not None:
+            return fast
         from aeroride.core.response import residues
 
         ok, lam, res = residues(lin)

@@ -177,9 +177,53 @@ def _frf(model: LinearModel, freq: np.ndarray, contact_length, wheelbase: float)
 def _variance_sums(lin, road, freq, weights, contact_length, rows=None) -> np.ndarray:
     """Weighted sums over ``freq`` of the ride-height PSD: (n, 2 axles, k) for weights (k, f).
 
-    ``rows``: the speed indices wanted (default all). The FRF is evaluated in blocks of at most
-    ``MAX_SPECTRUM_VALUES`` speed-frequency pairs.
+    ``rows``: the speed indices wanted (default all). With numba and point contact the fused
+    kernel takes them (:func:`_kernel_sums`), else (and for the speeds it does not take) the
+    numpy chain (:func:`_chain_sums`).
     """
+    got = _kernel_sums(lin, road, freq, weights, contact_length, rows)
+    if got is None:
+        return _chain_sums(lin, road, freq, weights, contact_length, rows)
+    sums, rest = got
+    if rest.size:
+        picked = rest if rows is None else np.asarray(rows)[rest]
+        sums[rest] = _chain_sums(lin, road, freq, weights, contact_length, picked)
+    return sums
+
+
+def _kernel_sums(lin, road, freq, weights, contact_length, rows=None):
+    """The ride-height PSD sums by the fused kernel (:func:`aeroride.core._kernel.fused_sums`
+    on the two ride-height rows, their pole pairs compiled): ``(sums, rest)``, ``rest`` the
+    positions it left (ill-conditioned or unpaired poles), or None (no numba, or a tyre contact
+    filter, which the kernel does not take)."""
+    from aeroride.core._kernel import _compiled_pairs, fused_sums, road_factors
+    from aeroride.core.response import _check_road
+
+    if np.any(np.asarray(contact_length, dtype=float) != 0.0):
+        return None
+    model = _ride_height_model(lin)
+    speed = np.asarray(lin.speed, dtype=float)
+    if rows is not None:
+        model, speed = model.rows(rows), speed[rows]
+    got = _compiled_pairs(model, model.Cm)
+    if got is None:
+        return None
+    _check_road(road, freq, speed)  # a bad road fails as the numpy chain's does
+    ok, pairs = got
+    scale, shape = road_factors(road, freq, speed)
+    shp = shape if shape.shape[0] == 1 else shape[ok]
+    out = np.zeros((speed.size, 2, weights.shape[0]))
+    d, e = model.Dm[ok], model.Em[ok]
+    done = fused_sums(freq, pairs, d, e, model.tau[ok], scale[ok], shp, weights)
+    out[ok] = done.transpose(0, 2, 1)
+    rest = np.ones(speed.size, dtype=bool)
+    rest[ok] = False
+    return out, np.flatnonzero(rest)
+
+
+def _chain_sums(lin, road, freq, weights, contact_length, rows=None) -> np.ndarray:
+    """:func:`_variance_sums` by the numpy chain: the FRF evaluated in blocks of at most
+    ``MAX_SPECTRUM_VALUES`` speed-frequency pairs."""
     model, speed = _ride_height_model(lin), np.asarray(lin.speed, dtype=float)
     if rows is not None:
         model, speed = model.rows(rows), speed[rows]
