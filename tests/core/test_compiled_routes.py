@@ -112,7 +112,8 @@ def test_compiled_modes_choose_as_numpy_on_the_example(example_linear):
     share, lam = _shares(example_linear)
     assert np.count_nonzero(lam.imag == 0) > 0  # overdamped modes: the pairing of real roots
     for got, want in zip(M._compiled_modes(share, lam), M._numpy_modes(share, lam), strict=True):
-        np.testing.assert_array_equal(got, want)
+        # the same choice of roots; |lambda| by the compiled hypot can differ in the last bit
+        np.testing.assert_allclose(got, want, rtol=1e-15, atol=0.0)
 
 
 def test_compiled_modes_choose_as_numpy_on_random_roots_with_ties():
@@ -129,7 +130,7 @@ def test_compiled_modes_choose_as_numpy_on_random_roots_with_ties():
         got = M._compiled_modes(share, lam[None])
         want = M._numpy_modes(share, lam[None])
         for g, w in zip(got, want, strict=True):
-            np.testing.assert_array_equal(g, w, err_msg=str(trial))
+            np.testing.assert_allclose(g, w, rtol=1e-15, atol=0.0, err_msg=str(trial))
 
 
 def test_compiled_pairs_are_the_pair_form_of_the_residues(example_linear):

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, TypeVar
 
 import numpy as np
@@ -167,6 +168,20 @@ class LinearModel:
         return control.ss(self.A[i], self.B[i], self.Cs[i], self.Ds[i])
 
 
+def axle_damping(axle) -> float:
+    """``axle.damping`` [N*s/m] (the dampers' tangent rate at the wheel), kept per axle: a
+    damper curve's rate at zero velocity costs ~13 us, asked several times per analysis."""
+    try:
+        return _axle_damping(axle)
+    except TypeError:  # an unhashable axle
+        return float(axle.damping)
+
+
+@lru_cache(maxsize=256)
+def _axle_damping(axle) -> float:
+    return float(axle.damping)
+
+
 def _per_speed(value, default, n: int, name: str) -> np.ndarray:
     """An (n, 2) array of element rates per speed and axle (the default where None)."""
     if value is None:
@@ -253,7 +268,9 @@ def linearise(
     g_damp = 0.5 * rho_s * sweep.speed[:, None, None] * dcz
 
     kw = _per_speed(wheel_rate, sweep.axle_rate, n, "wheel_rate")
-    cw = _per_speed(wheel_damping, [car.front.damping, car.rear.damping], n, "wheel_damping")
+    cw = _per_speed(
+        wheel_damping, [axle_damping(car.front), axle_damping(car.rear)], n, "wheel_damping"
+    )
     kt = _per_speed(tyre_rate, [car.front.tyre_rate, car.rear.tyre_rate], n, "tyre_rate")
     ct = _per_speed(
         tyre_damping, [car.front.tyre_damping, car.rear.tyre_damping], n, "tyre_damping"

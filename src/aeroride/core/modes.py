@@ -267,6 +267,7 @@ def _compiled_assign():
         g = globals()
         g["_nb_best_upper"], g["_nb_best_units"] = jit(_scalar_best_upper), jit(_scalar_best_units)
         _COMPILED["assign"] = jit(_scalar_assign)
+        _COMPILED["units"] = jit(_scalar_unit_modes)
     return _COMPILED["assign"]
 
 
@@ -281,10 +282,35 @@ def _compiled_modes(share: np.ndarray, lam: np.ndarray):
     assign = _compiled_assign()
     if assign is None:
         return None
-    roots = np.empty((lam.shape[0], 4, 2), dtype=np.int64)
+    n = lam.shape[0]
+    roots = np.empty((n, 4, 2), dtype=np.int64)
     if not assign(np.ascontiguousarray(share), lam, _PERMUTATIONS, _PAIRING_TUPLE, roots):
         return None
-    return _unit_modes(np.take_along_axis(lam[:, None], roots, 2))
+    out = np.empty((3, n, 4))
+    _COMPILED["units"](lam, roots, out)
+    return out[0], out[1], out[2]
+
+
+def _scalar_unit_modes(lam, roots, out):
+    """:func:`_unit_modes` of the roots ``lam[n, roots[n, d]]`` into ``out`` (3, n, 4): the
+    same operations, element by element."""
+    two_pi = 2 * np.pi
+    for n in range(lam.shape[0]):
+        for d in range(4):
+            r0, r1 = lam[n, roots[n, d, 0]], lam[n, roots[n, d, 1]]
+            pair = abs(r0.imag) > 0 and abs(r1.imag) > 0
+            prod = r0.real * r1.real
+            wn = abs(r0) if pair else np.sqrt(abs(prod))
+            safe = wn if wn > 0 else 1.0
+            if pair:
+                zeta = -r0.real / safe if wn > 0 else 0.0
+            else:
+                zeta = -(r0.real + r1.real) / (2 * safe) if wn > 0 else np.inf
+                if prod < 0:
+                    zeta = -abs(zeta) if zeta != 0 else -np.inf
+            out[0, n, d] = wn / two_pi
+            out[1, n, d] = abs(r0.imag) / two_pi if pair else 0.0
+            out[2, n, d] = zeta
 
 
 def _numpy_modes(share: np.ndarray, lam: np.ndarray):

@@ -319,9 +319,13 @@ def _compiled_newton():
     return _COMPILED["newton"]
 
 
+_TABLES: dict = {}  # _scalar_tables per spring table and aero numbers
+
+
 def _scalar_tables(car: Car):
     """The car as the arrays of :func:`_scalar_newton` (channels, breaks, coefficients, aero),
-    or None where it does not apply (a grid aeromap: the numpy route)."""
+    or None where it does not apply (a grid aeromap: the numpy route). Kept per spring table
+    and aero numbers."""
     from aeroride.core.car import Polynomial2
     from aeroride.core.elements import spring_table
 
@@ -330,6 +334,21 @@ def _scalar_tables(car: Car):
     if not (isinstance(ae.downforce, Polynomial2) and isinstance(share, Polynomial2)):
         return None
     tab = spring_table(car)
+    aero = [car.front.static_ride_height, car.rear.static_ride_height]
+    aero += [car.front.tyre_rate, car.rear.tyre_rate]
+    aero += [ae.ride_height_reference_front, ae.ride_height_reference_rear]
+    aero += [1.0 if ae.balance is not None else 0.0, ae.reference_area]
+    aero += list(ae.downforce.as_array()) + list(share.as_array())
+    key = (id(tab), tuple(aero))
+    if _TABLES.get(key, (None,))[0] is not tab:  # the table itself kept: its id stays its own
+        if len(_TABLES) >= 256:
+            _TABLES.clear()
+        _TABLES[key] = (tab, _table_arrays(tab, aero))
+    return _TABLES[key][1]
+
+
+def _table_arrays(tab, aero: list):
+    """:func:`_scalar_tables`' arrays of a :class:`~aeroride.core.elements.SpringTable`."""
     brk, first_break = [np.zeros(0)], []
     for b in tab.breaks:
         first_break.append(sum(x.size for x in brk))
@@ -340,11 +359,6 @@ def _scalar_tables(car: Car):
          tab.first, _first_of_axle(tab.axle)],
         axis=1,
     ).astype(float)  # fmt: skip
-    aero = [car.front.static_ride_height, car.rear.static_ride_height]
-    aero += [car.front.tyre_rate, car.rear.tyre_rate]
-    aero += [ae.ride_height_reference_front, ae.ride_height_reference_rear]
-    aero += [1.0 if ae.balance is not None else 0.0, ae.reference_area]
-    aero += list(ae.downforce.as_array()) + list(share.as_array())
     return rows.reshape(-1, 14), np.concatenate(brk), tab.coef, np.array(aero, dtype=float)
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -30,7 +31,7 @@ from aeroride.core.conventions import (
     speed_span,
     to_kph,
 )
-from aeroride.core.linear import LinearModel
+from aeroride.core.linear import LinearModel, axle_damping
 from aeroride.core.modes import UNSTABLE_TOL, ModesResult, modes
 from aeroride.core.road import EnvelopedRoad, MeasuredRoad, Road, RoadPSD
 from aeroride.errors import ConvergenceError, InputError, LimitError, PhysicsError
@@ -681,7 +682,7 @@ def _undamped(car, name: str) -> str:
     bare = [
         ax
         for ax, axle in zip(AXLES, (car.front, car.rear), strict=True)
-        if axle.damping == 0 and axle.tyre_damping == 0
+        if axle_damping(axle) == 0 and axle.tyre_damping == 0
     ]
     if name.endswith("wheel hop"):
         bare = [ax for ax in bare if name.startswith(ax)]
@@ -724,6 +725,17 @@ def _grid_limit_error(lin, md: ModesResult, band, k: int, points: int, max_point
     )
 
 
+@lru_cache(maxsize=32)
+def _first_labels(size: int) -> np.ndarray:
+    """0/1 weights (size, 4) of the end, odd, even and every-fourth (from 2) points of a grid,
+    laid out so that a block of rows transposed is contiguous (read-only, kept per size)."""
+    idx = np.arange(size)
+    end = (idx == 0) | (idx == size - 1)
+    rows = np.stack([end, idx % 2 == 1, (idx % 2 == 0) & ~end, idx % 4 == 2]).astype(float)
+    rows.flags.writeable = False
+    return rows.T
+
+
 def _converged_variance(lin, speed, road, band, rtol, valid, n0, max_points):
     """The grid-doubling loop on the rows of ``lin``: (variance (n, 2), points, change).
 
@@ -737,10 +749,7 @@ def _converged_variance(lin, speed, road, band, rtol, valid, n0, max_points):
     size = 2 * n0 - 1
     freq = np.linspace(f_lo, f_hi, size)
     _check_road(road, freq, speed)  # a bad road fails here, in the project's words
-    idx = np.arange(size)
-    end = (idx == 0) | (idx == size - 1)
-    labels = np.stack([end, idx % 2 == 1, (idx % 2 == 0) & ~end, idx % 4 == 2], axis=1)
-    sums = _psd_sums(lin, speed, road, freq, labels.astype(float))
+    sums = _psd_sums(lin, speed, road, freq, _first_labels(size))
     ends, odd, even, odd_coarse = (sums[..., i] for i in range(4))
     h = (f_hi - f_lo) / (size - 1)
     var = _simpson(ends, odd_coarse, even - odd_coarse, 2.0 * h)
@@ -773,7 +782,7 @@ def _warnings(md: ModesResult, lin: LinearModel, var, valid) -> tuple[str, ...]:
     warnings = []
     sweep = lin.sweep
     for axle_name, axle in zip(AXLES, (sweep.car.front, sweep.car.rear), strict=True):
-        if axle.damping == 0 and axle.tyre_damping == 0:
+        if axle_damping(axle) == 0 and axle.tyre_damping == 0:
             warnings.append(
                 f"the {axle_name} axle has no dampers and no tyre damping: its wheel hop is "
                 "damped by nothing but the aero coupling, if at all"
