@@ -11,11 +11,18 @@ delay ``exp(-j w tau)`` applied to the rear input, and Simpson's rule over the b
 ``response`` does. The loop is given the converged grid for free (no grid search), which
 favours it. The two are timed in paired rounds (the loop once, then the analysis best of 20)
 and the speed-up is the median of the rounds' ratios: other processes load this machine, and a
-ratio within one round compares the same state of it (``time.perf_counter``).
+ratio within one round compares the same state of it (``time.perf_counter``). The load average
+is printed before and after: the absolute times (goal: under 3 ms on a quiet machine) move with
+it, the ratio much less.
+
+Also timed: the dynamic ride-height statistics of the analysis (``AnalysisResult.ride_height``,
+computed on first use: the JSON output and the warnings ask for them) by the fused kernel and by
+the numpy chain it replaces.
 """
 
 from __future__ import annotations
 
+import os
 import statistics
 import time
 import tracemalloc
@@ -26,12 +33,23 @@ from _timing import best_of
 from scipy.integrate import simpson
 
 import aeroride as ar
+from aeroride.core import clearance
+from aeroride.core._kernel import backend_in_use
 from aeroride.core.conventions import to_kph
-from aeroride.core.response import delayed_sum, frf, frf_direct
+from aeroride.core.response import delayed_sum, frf, frf_direct, simpson_weights
 from aeroride.errors import LimitError
 
 TARGET_SPEEDUP = 200.0  # the fused kernel's goal against the python-control loop
+TARGET_MS = 3.0  # [ms] the full analysis on a quiet machine
 ROUNDS = 5  # paired rounds of loop and analysis
+
+
+def load() -> str:
+    """The 1-minute load average of this machine (2 cores), for the record."""
+    try:
+        return f"{os.getloadavg()[0]:.2f}"
+    except OSError:
+        return "n/a"
 
 
 def loop_rms(lin, road, freq) -> np.ndarray:
@@ -54,6 +72,23 @@ def vector_rms(lin, road, freq) -> np.ndarray:
     return np.sqrt(simpson(psd, x=freq, axis=1))
 
 
+def ride_heights(res) -> None:
+    """The ride-height statistics by the fused kernel against the numpy chain, same sums."""
+    resp = res.response
+    lin, freq = resp.linear, resp.freq
+    road, lengths = clearance._tyre_filter(lin, resp.road)
+    w = simpson_weights(freq)[None, :]
+    fused = clearance._variance_sums(lin, road, freq, w, lengths)
+    chain = clearance._chain_sums(lin, road, freq, w, lengths)
+    rel = np.abs(fused - chain).max() / np.abs(chain).max()
+    t_fused = best_of(lambda: clearance.ride_height_statistics(res), repeats=20)
+    t_chain = best_of(lambda: clearance._chain_sums(lin, road, freq, w, lengths), repeats=5)
+    print(
+        f"  ride-height statistics          : {t_fused * 1e3:9.2f} ms (numpy chain's sums "
+        f"{t_chain * 1e3:.2f} ms, {t_chain / t_fused:.1f} x; max relative difference {rel:.1e})"
+    )
+
+
 def main() -> None:
     car = ar.load_car()
     road = ar.default_road()  # ISO 8608 class C, the seed's
@@ -63,6 +98,7 @@ def main() -> None:
     freq = resp.freq
 
     print("aeroride analysis benchmark: F3 example car, ISO 8608 class C")
+    print(f"  kernel backend, load average    : {backend_in_use()}, {load()} (1 min, 2 cores)")
     print(
         f"  speeds                          : {speeds.size} ({to_kph(speeds[0]):.0f}-"
         f"{to_kph(speeds[-1]):.0f} km/h)"
@@ -113,6 +149,12 @@ def main() -> None:
         f"  speed-up (full analysis)        : {speedup:9.1f} x median of the rounds' ratios "
         f"(min {min(ratios):.1f}, max {max(ratios):.1f}; {ok} the {TARGET_SPEEDUP:.0f} x target)"
     )
+    fast = "under" if t_full * 1e3 < TARGET_MS else "OVER"
+    print(
+        f"  full analysis vs {TARGET_MS:.0f} ms goal      : {fast} it (min {t_full * 1e3:.2f} ms; "
+        f"load average now {load()})"
+    )
+    ride_heights(res)
 
     # like for like: the FRF-to-RMS step on one grid
     t_vec_step = best_of(lambda: vector_rms(lin, road, freq))
