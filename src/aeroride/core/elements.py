@@ -219,7 +219,8 @@ class SpringTable:
         self.n_mr2 = np.array([e.count * e.motion_ratio**2 for _, e in elements], dtype=float)
         # the bump stops' tables side by side: piece columns of (c3 .. c0, dc2 .. dc0) and their
         # left breaks; channel j's pieces start at first[j] (a zero piece for no bump stop)
-        coef, left, self.breaks = [np.zeros((7, 1))], [np.zeros(1)], []
+        coef, left = [np.zeros((7, 1))], [np.zeros(1)]
+        self.breaks: list[np.ndarray | None] = []  # each bump stop's breaks (None: no stop)
         first, ends = [], []
         for _, e in elements:
             if e.bump_stop is None:
@@ -252,6 +253,7 @@ class SpringTable:
         piece = np.broadcast_to(self.first, x.shape).copy()
         for j in np.flatnonzero(self.stop):
             b = self.breaks[j]
+            assert b is not None  # a channel with a bump stop has its breaks
             i = np.minimum(np.searchsorted(b, xc[..., j], side="right") - 1, b.size - 2)
             piece[..., j] += i
         ci = self.coef[:, piece]
