@@ -182,6 +182,11 @@ def _axle_damping(axle) -> float:
     return float(axle.damping)
 
 
+def _dampings(car) -> list[float]:
+    """The tangent wheel damping [N*s/m] of the (front, rear) axle."""
+    return [axle_damping(car.front), axle_damping(car.rear)]
+
+
 def _per_speed(value, default, n: int, name: str) -> np.ndarray:
     """An (n, 2) array of element rates per speed and axle (the default where None)."""
     if value is None:
@@ -268,9 +273,7 @@ def linearise(
     g_damp = 0.5 * rho_s * sweep.speed[:, None, None] * dcz
 
     kw = _per_speed(wheel_rate, sweep.axle_rate, n, "wheel_rate")
-    cw = _per_speed(
-        wheel_damping, [axle_damping(car.front), axle_damping(car.rear)], n, "wheel_damping"
-    )
+    cw = _per_speed(wheel_damping, _dampings(car), n, "wheel_damping")
     kt = _per_speed(tyre_rate, [car.front.tyre_rate, car.rear.tyre_rate], n, "tyre_rate")
     ct = _per_speed(
         tyre_damping, [car.front.tyre_damping, car.rear.tyre_damping], n, "tyre_damping"
