@@ -158,3 +158,15 @@ def test_ride_height_sums_by_the_kernel_are_the_numpy_chain(example_response):
         C._variance_sums(lin, road, freq, w, lengths, rows), want[rows], rtol=1e-12
     )
     assert C._kernel_sums(lin, road, freq, w, (0.1, 0.1)) is None  # the tyre filter: numpy
+
+
+def test_motion_variance_by_the_kernel_is_the_numpy_chain(example_response):
+    from aeroride.core import response as R
+
+    lin, freq, road = example_response.linear, example_response.freq, example_response.road
+    got = R.motion_variance(lin, lin.speed, road, freq)
+    want = R._chain_motion_variance(lin, lin.speed, road, freq)
+    assert np.all(want[1:] > 0)  # travels, rates and deflections of every moving speed
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=0.0)
+    with K.prefer("numpy"):  # the chain itself when the kernel is not in use
+        np.testing.assert_array_equal(R.motion_variance(lin, lin.speed, road, freq), want)

@@ -570,7 +570,7 @@ def _residue_row(vec_n, inv_n, cs_n, bb_n, res):
     residues`' layout)."""
     n8 = vec_n.shape[0]
     for k in range(n8):
-        for o in range(2):
+        for o in range(cs_n.shape[0]):
             cv = 0j
             for j in range(n8):
                 cv += cs_n[o, j] * vec_n[j, k]
@@ -587,13 +587,13 @@ _nb_residue_row = _residue_row
 
 def _pair_rows(lam, vec, inv, cs, bb, ok, p, q, a, b):
     """:func:`pair_form` of the residues of :func:`aeroride.core.response.residues`, speed by
-    speed into p, q (m, 4) and a, b (m, 4, 4) for the rows ``ok`` (bool (n,)) of the model
-    (eigenvalues ``lam``, eigenvectors ``vec`` and their inverses ``inv``, output map ``cs``
-    (n, 2, 8), input map ``bb`` (n, 8, 2)). Returns whether each of them pairs up (m,)."""
+    speed into p, q (m, 4) and a, b (m, 4, 2r) for the rows ``ok`` (bool (n,)) of the model
+    (eigenvalues ``lam``, eigenvectors ``vec`` and their inverses ``inv``, r output rows ``cs``
+    (n, r, 8), input map ``bb`` (n, 8, 2)). Returns whether each of them pairs up (m,)."""
     n8 = lam.shape[1]
     good = np.zeros(p.shape[0], dtype=np.bool_)
     order = np.empty(n8, dtype=np.int64)
-    res = np.empty((n8, 4), dtype=np.complex128)
+    res = np.empty((n8, 2 * cs.shape[1]), dtype=np.complex128)
     m = 0
     for n in np.flatnonzero(ok):
         _nb_root_order(lam[n], order)
@@ -605,7 +605,7 @@ def _pair_rows(lam, vec, inv, cs, bb, ok, p, q, a, b):
             fine = fine and (l1.imag == 0 or (l1.imag > 0 and l2 == np.conj(l1)))
             p[m, j] = -(l1 + l2).real
             q[m, j] = (l1 * l2).real
-            for c in range(4):
+            for c in range(res.shape[1]):
                 r1, r2 = res[order[2 * j], c], res[order[2 * j + 1], c]
                 a[m, j, c] = r1 + r2
                 b[m, j, c] = -(r1 * l2 + r2 * l1)
@@ -615,8 +615,13 @@ def _pair_rows(lam, vec, inv, cs, bb, ok, p, q, a, b):
 
 
 def _compiled_pairs(lin, cs=None):
-    """``(rows, PairForm)`` of :func:`_pairs_of` by the compiled :func:`_pair_rows`, or None;
-    ``cs`` (n, 2, 8) another pair of output rows than the contact loads ``lin.Cs``."""
+    """``(rows, PairForm)`` of :func:`_pairs_of` by the compiled :func:`_pair_rows`, or None
+    (no numba, or the numpy backend chosen).
+
+    ``cs`` (n, r, 8): other output rows than the contact loads ``lin.Cs`` (the motion or ride
+    height rows); the numerators are then (m, 4 pairs, 2r), entry ``2*row + input``, as
+    :func:`pair_form` of their residues lays them out. ``rows`` are the speeds whose
+    eigenvectors are well conditioned and whose poles pair up."""
     from aeroride.core.response import _COND_LIMIT
 
     if backend_in_use() != "numba" or "pairs" not in _COMPILED:
@@ -629,8 +634,9 @@ def _compiled_pairs(lin, cs=None):
         return None
     m, half = int(ok.sum()), lam.shape[1] // 2
     p, q = np.empty((m, half)), np.empty((m, half))
-    a, b = np.empty((m, half, 4), dtype=complex), np.empty((m, half, 4), dtype=complex)
     cs = np.ascontiguousarray(lin.Cs if cs is None else cs, dtype=float)
+    entries = 2 * cs.shape[1]
+    a, b = np.empty((m, half, entries), dtype=complex), np.empty((m, half, entries), dtype=complex)
     bb = np.ascontiguousarray(lin.B, dtype=float)
     good = _COMPILED["pairs"](lam, vec, inv, cs, bb, ok, p, q, a, b)
     return np.flatnonzero(ok)[good], PairForm(p[good], q[good], a[good], b[good], good[good])

@@ -232,10 +232,40 @@ def motion_variance(lin: LinearModel, speed, road, freq, dtype=complex) -> np.nd
     ``freq`` is a uniform grid with an odd number of points (a converged grid of
     :func:`response`); the wheelbase delay is applied exactly as for the contact loads. Only the
     travel and tyre-deflection FRFs are evaluated: a rate's FRF is ``j*w`` times its
-    displacement's, so its PSD is ``w^2`` times theirs. The FRF is evaluated in blocks of at
-    most ``MAX_SPECTRUM_VALUES`` speed-frequency pairs; ``dtype`` as for :func:`motion_frf`.
+    displacement's, so its PSD is ``w^2`` times theirs. With numba (and ``dtype`` complex) the
+    fused kernel integrates them (:func:`motion_kernel_sums`); else the FRF is evaluated in
+    blocks of at most ``MAX_SPECTRUM_VALUES`` speed-frequency pairs; ``dtype`` as for
+    :func:`motion_frf`.
     """
     freq = _frequencies(freq, "motion_variance()")
+    if np.dtype(dtype) == np.complex128:
+        fast = _kernel_motion_variance(lin, speed, road, freq)
+        if fast is not None:
+            return fast
+    return _chain_motion_variance(lin, speed, road, freq, dtype)
+
+
+def _kernel_motion_variance(lin: LinearModel, speed, road, freq):
+    """:func:`motion_variance` by the fused kernel (:func:`motion_kernel_sums`), the speeds it
+    does not take by the numpy chain; None where the kernel does not apply."""
+    from aeroride.core._kernel import road_factors
+
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        scale, shape = road_factors(road, freq, np.asarray(speed, dtype=float))
+    if not (np.all(np.isfinite(scale)) and np.all(np.isfinite(shape))):
+        raise InputError("motion_variance(): the road gives no finite PSD on the grid")
+    got = motion_kernel_sums(lin, freq, simpson_weights(freq), scale, shape)
+    if got is None:
+        return None
+    out, rest = got
+    if rest.any():
+        at = np.flatnonzero(rest)
+        out[at] = _chain_motion_variance(lin.rows(at), np.asarray(speed)[at], road, freq)
+    return out
+
+
+def _chain_motion_variance(lin: LinearModel, speed, road, freq, dtype=complex) -> np.ndarray:
+    """:func:`motion_variance` by the numpy chain, in blocks of frequencies."""
     n = speed.size
     block = max(64, MAX_SPECTRUM_VALUES // max(2 * n, 1))
     weights = simpson_weights(freq)
@@ -285,40 +315,46 @@ def motion_kernel_sums(lin: LinearModel, freq, weights, scale, shape):
     is ``scale * shape`` (:func:`aeroride.core._kernel.road_factors`, rows of ``lin``). Speeds
     whose eigenvectors are ill-conditioned or whose poles do not pair take :func:`motion_sums`.
     """
-    from aeroride.core._kernel import PairForm, backend_in_use, fused_sums, pair_form
+    from aeroride.core._kernel import PairForm, backend_in_use, fused_sums
 
     if backend_in_use() != "numba" or contact_gains(lin, freq[:1]) is not None:
         return None  # no numba, or per-axle contact filters (the numpy chain applies them)
     freq = np.asarray(freq, dtype=float)
     w2 = np.stack([weights, weights * (2 * np.pi * freq) ** 2])
-    lam, vec = lin.eig
-    n = lam.shape[0]
-    ok = well_conditioned(vec)
-    rows = np.flatnonzero(ok)
-    cm = lin.Cm[ok][:, list(_DISPLACEMENTS)]  # (m, 4, 8)
-    vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8 modes, 2)
-    res = (cm @ vec[ok]).transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]  # (m, 8, 4, 2)
-    dm = lin.Dm[ok][:, list(_DISPLACEMENTS)]
-    out = np.full((n, 8), np.nan)
-    done = np.zeros(n, dtype=bool)
-    good_all = np.ones(rows.size, dtype=bool)
-    parts = []
-    for first in (0, 2):  # travel (f, r), then tyre deflection (f, r)
-        pf = pair_form(lam[ok], res[:, :, first : first + 2].reshape(-1, 8, 4))
-        good_all &= pf.ok
-        parts.append((first, pf))
-    sel = rows[good_all]
+    n = lin.A.shape[0]
+    sel, pf = _motion_pairs(lin)
+    dm = lin.Dm[sel][:, list(_DISPLACEMENTS)]
     shp = shape if shape.shape[0] == 1 else shape[sel]
-    for first, pf in parts:
-        g = good_all
-        pairs = PairForm(pf.p[g], pf.q[g], pf.a[g], pf.b[g], pf.ok[g])
-        d = dm[g][:, first : first + 2]
+    out = np.full((n, 8), np.nan)
+    for k, first in enumerate((0, 2)):  # travel (f, r), then tyre deflection (f, r)
+        cut = slice(4 * k, 4 * k + 4)  # the pair's entries 2*row + input
+        pairs = PairForm(pf.p, pf.q, pf.a[..., cut], pf.b[..., cut], pf.ok)
+        d = dm[:, first : first + 2]
         sums = fused_sums(freq, pairs, d, np.zeros_like(d), lin.tau[sel], scale[sel], shp, w2)
         cols = np.arange(4) + (0 if first == 0 else 4)  # displacements, then their rates
         out[np.ix_(sel, cols[:2])] = sums[:, 0, :]
         out[np.ix_(sel, cols[2:])] = sums[:, 1, :]
+    done = np.zeros(n, dtype=bool)
     done[sel] = True
     return out, ~done
+
+
+def _motion_pairs(lin: LinearModel):
+    """The speeds the kernel takes and the pole pairs of the four displacement rows (entries
+    ``2*row + input``, rows travel f, r, deflection f, r): compiled, else in numpy."""
+    from aeroride.core._kernel import PairForm, _compiled_pairs, pair_form
+
+    cm = lin.Cm[:, list(_DISPLACEMENTS)]  # (n, 4, 8)
+    got = _compiled_pairs(lin, cm)
+    if got is not None:
+        return got
+    lam, vec = lin.eig
+    ok = well_conditioned(vec)
+    vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8 modes, 2)
+    res = (cm[ok] @ vec[ok]).transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]
+    pf = pair_form(lam[ok], res.reshape(-1, 8, 8))
+    g = pf.ok
+    return np.flatnonzero(ok)[g], PairForm(pf.p[g], pf.q[g], pf.a[g], pf.b[g], pf.ok[g])
 
 
 def _cdf_value(x: float) -> float:
