@@ -170,3 +170,29 @@ def test_motion_variance_by_the_kernel_is_the_numpy_chain(example_response):
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=0.0)
     with K.prefer("numpy"):  # the chain itself when the kernel is not in use
         np.testing.assert_array_equal(R.motion_variance(lin, lin.speed, road, freq), want)
+
+
+def test_no_equilibrium_is_found_alike_by_both_routes():
+    """A front downforce growing as the car drops (Cz = c0 + ff dhf^2) beats the suspension
+    above a speed (test_quasistatic's hand-derived limit): both routes fail there alike."""
+    from conftest import KPH, make_car
+
+    car = make_car(
+        static_ride_height=(0.12, 0.12),
+        downforce=Polynomial2(c0=3.0, ff=2.0e4),
+        balance=Polynomial2(c0=1.0),
+    )
+    speed = np.array([0.0, 50, 100, 150, 200, 250, 300]) * KPH
+    q = 0.5 * car.aero.air_density * speed**2
+    s0 = np.zeros((speed.size, 2))
+    s_c, _, norm_c = qs._fast_newton(car, q, s0, qs._TOL, qs._MAX_ITER)
+    s_n, _, norm_n = qs._numpy_newton(car, q, s0, qs._TOL, qs._MAX_ITER)
+    assert np.any(~(norm_n <= qs._TOL)) and np.any(norm_n <= qs._TOL)
+    np.testing.assert_array_equal(norm_c <= qs._TOL, norm_n <= qs._TOL)
+    np.testing.assert_allclose(s_c, s_n, rtol=1e-13, atol=1e-15, equal_nan=True)
+    errors = []
+    for route in ("auto", "numpy"):
+        with K.prefer(route), pytest.raises(ar.errors.EquilibriumError) as err:
+            ar.sweep(car, speed)
+        errors.append(str(err.value))
+    assert errors[0] == errors[1]

@@ -258,6 +258,13 @@ def _scalar_state(t, brk, coef, a, s0, s1, q, out):
     out[13] = -(qs * dczr1) * dh1 + ks1
 
 
+def _scalar_norm(r0, r1):
+    """``max(|r0|, |r1|)``, NaN if either is (as numpy's max of the two)."""
+    if r0 != r0 or r1 != r1:
+        return np.nan
+    return max(abs(r0), abs(r1))
+
+
 def _scalar_newton(t, brk, coef, a, q, s, tol, max_iter, out):
     """:func:`_newton` speed by speed: travels ``s`` (n, 2) in place, the final states into
     ``out`` (n, 15: :func:`_scalar_state`'s fourteen and the largest residual)."""
@@ -267,7 +274,7 @@ def _scalar_newton(t, brk, coef, a, q, s, tol, max_iter, out):
     for n in range(q.size):
         s0, s1 = s[n, 0], s[n, 1]
         _nb_state(t, brk, coef, a, s0, s1, q[n], st)
-        norm = max(abs(st[8]), abs(st[9]))
+        norm = _nb_norm(st[8], st[9])
         for _ in range(max_iter):
             if not norm > tol:
                 break
@@ -281,7 +288,7 @@ def _scalar_newton(t, brk, coef, a, q, s, tol, max_iter, out):
                 t0 = s0 - lam * d0
                 t1 = s1 - lam * d1
                 _nb_state(t, brk, coef, a, t0, t1, q[n], tr)
-                norm_t = max(abs(tr[8]), abs(tr[9]))
+                norm_t = _nb_norm(tr[8], tr[9])
                 if norm_t < norm:
                     break
                 lam = 0.5 * lam
@@ -294,6 +301,7 @@ def _scalar_newton(t, brk, coef, a, q, s, tol, max_iter, out):
 
 _nb_springs = _scalar_springs
 _nb_stop = _scalar_stop
+_nb_norm = _scalar_norm
 _nb_poly = _scalar_poly
 _nb_state = _scalar_state
 _COMPILED: dict = {}
@@ -313,7 +321,7 @@ def _compiled_newton():
         jit = numba.njit(cache=True, nogil=True, error_model="numpy")
         g = globals()
         g["_nb_stop"], g["_nb_springs"] = jit(_scalar_stop), jit(_scalar_springs)
-        g["_nb_poly"] = jit(_scalar_poly)
+        g["_nb_poly"], g["_nb_norm"] = jit(_scalar_poly), jit(_scalar_norm)
         g["_nb_state"] = jit(_scalar_state)
         _COMPILED["newton"] = jit(_scalar_newton)
     return _COMPILED["newton"]
