@@ -207,7 +207,10 @@ def _first_order(mm, cc, kk, b0, b1, kt, ct):
     damping per speed and axle (n, 2). Also returns ``M^-1 B1`` for the motion outputs.
     """
     n = mm.shape[0]
-    minv = np.linalg.inv(mm)
+    # one mass matrix for every speed (a broadcast view): one inverse, the same numbers
+    minv = (
+        np.broadcast_to(np.linalg.inv(mm[0]), mm.shape) if mm.strides[0] == 0 else np.linalg.inv(mm)
+    )
     minv_b1 = minv @ b1
     zero = np.zeros((n, 4, 4))
     eye = np.broadcast_to(np.eye(4), (n, 4, 4))
@@ -267,7 +270,7 @@ def linearise(
 
     h = sweep.ride_height
     _, _, dczf, dczr = car.aero.axle_coefficients(h[:, 0], h[:, 1])
-    dcz = np.stack([np.stack(dczf, axis=-1), np.stack(dczr, axis=-1)], axis=1)  # (n, 2, 2)
+    dcz = np.array([dczf, dczr]).transpose(2, 0, 1)  # (n, 2 axles, d/dhf and d/dhr)
     rho_s = car.aero.air_density * car.aero.reference_area
     g_stiff = 0.5 * rho_s * sweep.speed[:, None, None] ** 2 * dcz
     g_damp = 0.5 * rho_s * sweep.speed[:, None, None] * dcz
