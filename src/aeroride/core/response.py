@@ -764,11 +764,12 @@ def _grid_limit_error(lin, md: ModesResult, band, k: int, points: int, max_point
 @lru_cache(maxsize=32)
 def _first_labels(size: int) -> np.ndarray:
     """0/1 weights (size, 4) of the end, odd, even and every-fourth (from 2) points of a grid,
-    laid out so that a block of rows transposed is contiguous (read-only, kept per size)."""
+    laid out so that a block of rows transposed is contiguous; kept per size (not to be
+    written to: the compiled kernel takes it as it is, a read-only array would be another
+    signature to compile)."""
     idx = np.arange(size)
     end = (idx == 0) | (idx == size - 1)
     rows = np.stack([end, idx % 2 == 1, (idx % 2 == 0) & ~end, idx % 4 == 2]).astype(float)
-    rows.flags.writeable = False
     return rows.T
 
 
