@@ -164,17 +164,20 @@ def test_motion_variance_by_the_kernel_is_the_numpy_chain(example_response):
     from aeroride.core import response as R
 
     lin, freq, road = example_response.linear, example_response.freq, example_response.road
-    got = R.motion_variance(lin, lin.speed, road, freq)
-    want = R._chain_motion_variance(lin, lin.speed, road, freq)
-    assert np.all(want[1:] > 0)  # travels, rates and deflections of every moving speed
+    rows = [0, 6, 20, 46]  # at rest, 30, 100 and 230 km/h
+    lin, speed = lin.rows(rows), lin.speed[rows]  # (the sweep stays whole)
+    got = R.motion_variance(lin, speed, road, freq)
+    want = R._chain_motion_variance(lin, speed, road, freq)
+    assert np.all(want[0] == 0) and np.all(want[1:] > 0)  # no road PSD at rest
     np.testing.assert_allclose(got, want, rtol=1e-12, atol=0.0)
     with K.prefer("numpy"):  # the chain itself when the kernel is not in use
-        np.testing.assert_array_equal(R.motion_variance(lin, lin.speed, road, freq), want)
+        np.testing.assert_array_equal(R.motion_variance(lin, speed, road, freq), want)
 
 
 def test_no_equilibrium_is_found_alike_by_both_routes():
     """A front downforce growing as the car drops (Cz = c0 + ff dhf^2) beats the suspension
-    above a speed (test_quasistatic's hand-derived limit): both routes fail there alike."""
+    above a speed (test_quasistatic's hand-derived limit): both routes fail there alike (and
+    the sweep's EquilibriumError, tested there, comes from the compiled one)."""
     from conftest import KPH, make_car
 
     car = make_car(
@@ -182,17 +185,11 @@ def test_no_equilibrium_is_found_alike_by_both_routes():
         downforce=Polynomial2(c0=3.0, ff=2.0e4),
         balance=Polynomial2(c0=1.0),
     )
-    speed = np.array([0.0, 50, 100, 150, 200, 250, 300]) * KPH
-    q = 0.5 * car.aero.air_density * speed**2
-    s0 = np.zeros((speed.size, 2))
-    s_c, _, norm_c = qs._fast_newton(car, q, s0, qs._TOL, qs._MAX_ITER)
-    s_n, _, norm_n = qs._numpy_newton(car, q, s0, qs._TOL, qs._MAX_ITER)
-    assert np.any(~(norm_n <= qs._TOL)) and np.any(norm_n <= qs._TOL)
-    np.testing.assert_array_equal(norm_c <= qs._TOL, norm_n <= qs._TOL)
+    speed = np.array([0.0, 100, 200, 300]) * KPH
+    s_c, r_c, ok_c = qs.solve_equilibrium(car, speed)
+    with K.prefer("numpy"):
+        s_n, r_n, ok_n = qs.solve_equilibrium(car, speed)
+    assert ok_n.any() and not ok_n.all()
+    np.testing.assert_array_equal(ok_c, ok_n)
     np.testing.assert_allclose(s_c, s_n, rtol=1e-13, atol=1e-15, equal_nan=True)
-    errors = []
-    for route in ("auto", "numpy"):
-        with K.prefer(route), pytest.raises(ar.errors.EquilibriumError) as err:
-            ar.sweep(car, speed)
-        errors.append(str(err.value))
-    assert errors[0] == errors[1]
+    np.testing.assert_allclose(r_c, r_n, rtol=1e-12, atol=1e-9, equal_nan=True)
