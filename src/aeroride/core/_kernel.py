@@ -275,6 +275,91 @@ def _psd_row(omega, acc, d, e, er, ei, scale, g, out_psd):
         p1[k] = (hr * hr + hi * hi) * gk
 
 
+def _pair_x(w, p, q):
+    """``1/(q - w**2 + j p w)`` as (real, imag)."""
+    dr = q - w * w
+    di = p * w
+    s = 1.0 / (dr * dr + di * di)
+    return dr * s, -di * s
+
+
+def _pair_term(w, xr, xi, ar, ai, br, bi):
+    """``(a jw + b) (xr + j xi)`` as (real, imag): one pair's share of one entry."""
+    nr = br - ai * w
+    ni = bi + ar * w
+    return nr * xr - ni * xi, nr * xi + ni * xr
+
+
+def _entry(w, x, c):
+    """One entry's sum over the four pairs; ``c`` its 16 coefficients (ar, ai, br, bi) x 4."""
+    r0, i0 = _nb_pair_term(w, x[0], x[1], c[0], c[1], c[2], c[3])
+    r1, i1 = _nb_pair_term(w, x[2], x[3], c[4], c[5], c[6], c[7])
+    r2, i2 = _nb_pair_term(w, x[4], x[5], c[8], c[9], c[10], c[11])
+    r3, i3 = _nb_pair_term(w, x[6], x[7], c[12], c[13], c[14], c[15])
+    return ((r0 + r1) + r2) + r3, ((i0 + i1) + i2) + i3
+
+
+def _coefficients(a, b, c):
+    """The 16 coefficients (ar, ai, br, bi per pair) of entry ``c`` as a tuple."""
+    return (
+        a[0, c].real,
+        a[0, c].imag,
+        b[0, c].real,
+        b[0, c].imag,
+        a[1, c].real,
+        a[1, c].imag,
+        b[1, c].real,
+        b[1, c].imag,
+        a[2, c].real,
+        a[2, c].imag,
+        b[2, c].real,
+        b[2, c].imag,
+        a[3, c].real,
+        a[3, c].imag,
+        b[3, c].real,
+        b[3, c].imag,
+    )
+
+
+def _psd_row4(omega, p, q, a, b, d, e, er, ei, scale, g, out_psd):
+    """:func:`_accumulate_pair` of four pairs and :func:`_psd_row` in one loop: the usual case
+    (eight states, four pairs), the same operations in the same order (the same result), with
+    the pairs' coefficients in registers and no accumulator written to memory."""
+    c0, c1 = _nb_coefficients(a, b, 0), _nb_coefficients(a, b, 1)
+    c2, c3 = _nb_coefficients(a, b, 2), _nb_coefficients(a, b, 3)
+    p0, p1, p2, p3 = p[0], p[1], p[2], p[3]
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    d0, d1, d2, d3 = d[0], d[1], d[2], d[3]
+    e0, e1, e2, e3 = e[0], e[1], e[2], e[3]
+    ps0, ps1 = out_psd[0], out_psd[1]
+    for k in range(omega.size):
+        w = omega[k]
+        x = (
+            *_nb_pair_x(w, p0, q0),
+            *_nb_pair_x(w, p1, q1),
+            *_nb_pair_x(w, p2, q2),
+            *_nb_pair_x(w, p3, q3),
+        )
+        h0r, h0i = _nb_entry(w, x, c0)
+        h1r, h1i = _nb_entry(w, x, c1)
+        h2r, h2i = _nb_entry(w, x, c2)
+        h3r, h3i = _nb_entry(w, x, c3)
+        gk = scale * g[k]
+        ps0[k] = (
+            _nb_delayed_power(h0r + d0, h0i + w * e0, h1r + d1, h1i + w * e1, er[k], ei[k]) * gk
+        )
+        ps1[k] = (
+            _nb_delayed_power(h2r + d2, h2i + w * e2, h3r + d3, h3i + w * e3, er[k], ei[k]) * gk
+        )
+
+
+def _delayed_power(h0r, h0i, h1r, h1i, er, ei):
+    """``|h0 + h1 (er + j ei)|**2``."""
+    hr = h0r + (h1r * er - h1i * ei)
+    hi = h0i + (h1r * ei + h1i * er)
+    return hr * hr + hi * hi
+
+
 def _weigh_row(psd, weights, out):
     """``out[j, o] = sum_k weights[j, k] psd[o, k]``."""
     for j in range(weights.shape[0]):
@@ -306,12 +391,17 @@ def _sums_loops(omega, p, q, a, b, d, e, tau, scale, shape, weights):
     for i in range(m):
         if scale[i] == 0.0:
             continue  # at rest: the road PSD is zero
-        acc[:, :] = 0.0
-        for j in range(npair):
-            _nb_accumulate_pair(omega, p[i, j], q[i, j], a[i, j], b[i, j], acc)
         _nb_delay_row(omega, tau[i], uniform, er, ei)
         row = 0 if shape.shape[0] == 1 else i
-        _nb_psd_row(omega, acc, d[i], e[i], er, ei, scale[i], shape[row], psd)
+        if npair == 4:
+            _nb_psd_row4(
+                omega, p[i], q[i], a[i], b[i], d[i], e[i], er, ei, scale[i], shape[row], psd
+            )
+        else:
+            acc[:, :] = 0.0
+            for j in range(npair):
+                _nb_accumulate_pair(omega, p[i, j], q[i, j], a[i, j], b[i, j], acc)
+            _nb_psd_row(omega, acc, d[i], e[i], er, ei, scale[i], shape[row], psd)
         _nb_weigh_row(psd, weights, out[i])
     return out
 
@@ -322,6 +412,12 @@ _nb_delay_row = _delay_row
 _nb_accumulate_pair = _accumulate_pair
 _nb_psd_row = _psd_row
 _nb_weigh_row = _weigh_row
+_nb_psd_row4 = _psd_row4
+_nb_pair_x = _pair_x
+_nb_pair_term = _pair_term
+_nb_entry = _entry
+_nb_coefficients = _coefficients
+_nb_delayed_power = _delayed_power
 
 _COMPILED: dict = {}
 
@@ -341,12 +437,17 @@ def _numba_kernel():
             g["_nb_delay_row"] = jit(_delay_row)
             g["_nb_accumulate_pair"] = jit(_accumulate_pair)
             g["_nb_psd_row"] = jit(_psd_row)
+            for name in ("pair_x", "pair_term", "entry", "coefficients", "delayed_power"):
+                g[f"_nb_{name}"] = jit(g[f"_{name}"])
+            g["_nb_psd_row4"] = jit(_psd_row4)
             # the quadrature sums may be reordered (positive terms: the order moves the result
             # by rounding only), which lets them vectorise too
             g["_nb_weigh_row"] = numba.njit(
                 cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"}
             )(_weigh_row)
             _COMPILED["kernel"] = jit(_sums_loops)
+            g["_nb_root_order"], g["_nb_residue_row"] = jit(_root_order), jit(_residue_row)
+            _COMPILED["pairs"] = jit(_pair_rows)
     return _COMPILED["kernel"]
 
 
@@ -454,10 +555,104 @@ def fused_sums(
     return _sums_numpy(*args)
 
 
+def _root_order(lam_n, order):
+    """Complex roots first, in order, then the real ones (as :func:`pair_form` sorts them)."""
+    k0 = 0
+    for real in (False, True):
+        for k in range(lam_n.size):
+            if (lam_n[k].imag == 0) == real:
+                order[k0] = k
+                k0 += 1
+
+
+def _residue_row(vec_n, inv_n, cs_n, bb_n, res):
+    """``res[k, 2*o + i] = (Cs v_k)_o (w_k B)_i`` of one speed (:func:`~aeroride.core.response.
+    residues`' layout)."""
+    n8 = vec_n.shape[0]
+    for k in range(n8):
+        for o in range(cs_n.shape[0]):
+            cv = 0j
+            for j in range(n8):
+                cv += cs_n[o, j] * vec_n[j, k]
+            for i in range(2):
+                vb = 0j
+                for j in range(n8):
+                    vb += inv_n[k, j] * bb_n[j, i]
+                res[k, 2 * o + i] = cv * vb
+
+
+_nb_root_order = _root_order  # the compiled ones once numba compiles (as above)
+_nb_residue_row = _residue_row
+
+
+def _pair_rows(lam, vec, inv, cs, bb, ok, p, q, a, b):
+    """:func:`pair_form` of the residues of :func:`aeroride.core.response.residues`, speed by
+    speed into p, q (m, 4) and a, b (m, 4, 2r) for the rows ``ok`` (bool (n,)) of the model
+    (eigenvalues ``lam``, eigenvectors ``vec`` and their inverses ``inv``, r output rows ``cs``
+    (n, r, 8), input map ``bb`` (n, 8, 2)). Returns whether each of them pairs up (m,)."""
+    n8 = lam.shape[1]
+    good = np.zeros(p.shape[0], dtype=np.bool_)
+    order = np.empty(n8, dtype=np.int64)
+    res = np.empty((n8, 2 * cs.shape[1]), dtype=np.complex128)
+    m = 0
+    for n in np.flatnonzero(ok):
+        _nb_root_order(lam[n], order)
+        _nb_residue_row(vec[n], inv[n], cs[n], bb[n], res)
+        fine = n8 % 2 == 0
+        for j in range(n8 // 2):
+            l1, l2 = lam[n, order[2 * j]], lam[n, order[2 * j + 1]]
+            fine = fine and (l1.imag == 0) == (l2.imag == 0)
+            fine = fine and (l1.imag == 0 or (l1.imag > 0 and l2 == np.conj(l1)))
+            p[m, j] = -(l1 + l2).real
+            q[m, j] = (l1 * l2).real
+            for c in range(res.shape[1]):
+                r1, r2 = res[order[2 * j], c], res[order[2 * j + 1], c]
+                a[m, j, c] = r1 + r2
+                b[m, j, c] = -(r1 * l2 + r2 * l1)
+        good[m] = fine
+        m += 1
+    return good
+
+
+def _compiled_pairs(lin, cs=None):
+    """``(rows, PairForm)`` of :func:`_pairs_of` by the compiled :func:`_pair_rows`, or None
+    (no numba, or the numpy backend chosen).
+
+    ``cs`` (n, r, 8): other output rows than the contact loads ``lin.Cs`` (the motion or ride
+    height rows); the numerators are then (m, 4 pairs, 2r), entry ``2*row + input``, as
+    :func:`pair_form` of their residues lays them out. ``rows`` are the speeds whose
+    eigenvectors are well conditioned and whose poles pair up."""
+    from aeroride.core.response import _COND_LIMIT
+
+    if backend_in_use() != "numba" or "pairs" not in _COMPILED:
+        return None
+    lam, vec = lin.eig
+    if lam.shape[1] % 2:
+        return None
+    ok, inv = conditioned_inverse(vec, _COND_LIMIT)
+    if inv is None:
+        return None
+    m, half = int(ok.sum()), lam.shape[1] // 2
+    p, q = np.empty((m, half)), np.empty((m, half))
+    cs = np.ascontiguousarray(lin.Cs if cs is None else cs, dtype=float)
+    entries = 2 * cs.shape[1]
+    a, b = np.empty((m, half, entries), dtype=complex), np.empty((m, half, entries), dtype=complex)
+    bb = np.ascontiguousarray(lin.B, dtype=float)
+    good = _COMPILED["pairs"](lam, vec, inv, cs, bb, ok, p, q, a, b)
+    return np.flatnonzero(ok)[good], PairForm(p[good], q[good], a[good], b[good], good[good])
+
+
 def _pairs_of(lin) -> tuple[np.ndarray, PairForm]:
-    """Rows of ``lin`` that the kernel takes and their pair form (cached on the model)."""
+    """Rows of ``lin`` that the kernel takes and their pair form (cached on the model).
+
+    With numba the residues and their pairs come from one compiled pass (:func:`_pair_rows`,
+    the same algebra as :func:`aeroride.core.response.residues` and :func:`pair_form`, its
+    sums in another order: the pairs agree to rounding)."""
 
     def compute() -> tuple[np.ndarray, PairForm]:
+        fast = _compiled_pairs(lin)
+        if fast is not None:
+            return fast
         from aeroride.core.response import residues
 
         ok, lam, res = residues(lin)
