@@ -241,7 +241,7 @@ def _chain_sums(lin, road, freq, weights, contact_length, rows=None) -> np.ndarr
     return out
 
 
-def _grid(freq, where: str) -> np.ndarray:
+def checked_grid(freq, where: str) -> np.ndarray:
     try:
         f = np.asarray(freq, dtype=float)
     except (TypeError, ValueError):
@@ -278,7 +278,7 @@ def ride_height_variance(lin: LinearModel, road: RoadPSD, freq, contact_length=(
     """
     checks.instance(lin, LinearModel, "ride_height_variance()", "a LinearModel")
     checks.instance(road, RoadPSD, "ride_height_variance()", "a road (RoadPSD)")
-    f = _grid(freq, "ride_height_variance()")
+    f = checked_grid(freq, "ride_height_variance()")
     return _variance_sums(lin, road, f, simpson_weights(f)[None, :], contact_length)[..., 0]
 
 
@@ -458,9 +458,14 @@ def contact_probability(mean, rms, clearance: float) -> np.ndarray:
 
 
 def ground_contact_warnings(
-    speed_kph, probability, clearance: float, what: str = "tangent model"
+    speed_kph,
+    probability,
+    clearance: float,
+    what: str = "tangent model",
+    names: tuple[str, ...] = AXLES,
 ) -> list[str]:
-    """One warning per axle whose P(ground contact) exceeds ``GROUND_CONTACT_WARNING``.
+    """One warning per axle (or per name of ``names``, one per column of ``probability``: the
+    full car's corners) whose P(ground contact) exceeds ``GROUND_CONTACT_WARNING``.
 
     Names the speed range and the largest probability, as the lift-off warnings do.
 
@@ -468,16 +473,18 @@ def ground_contact_warnings(
     ----------
     speed_kph : array (n,)
         Speeds [km/h].
-    probability : array (n, 2)
+    probability : array (n, len(names))
         P(ride height < clearance) [-] per speed and axle (NaN: no value).
     clearance : float
         Ground clearance [m], for the message.
     what : str
         The model the probability comes from.
+    names : tuple of str
+        The name of each column of ``probability`` (default the axles).
     """
     out = []
     speed_kph = np.asarray(speed_kph, dtype=float)
-    for i, ax in enumerate(AXLES):
+    for i, ax in enumerate(names):
         p = np.nan_to_num(np.asarray(probability, dtype=float)[:, i])
         risky = p > GROUND_CONTACT_WARNING
         if risky.any():

@@ -95,15 +95,8 @@ class FullRideHeightStats:
 
 def corner_ground_contact_warnings(speed_kph, probability, clearance: float, what: str):
     """The half car's ground-contact warnings (:func:`aeroride.core.clearance.
-    ground_contact_warnings`) per corner: its message for each column of ``probability``
-    (n, 4), the corner named where the half car names the axle."""
-    p = np.asarray(probability, dtype=float)
-    out = []
-    for i, name in enumerate(CORNERS):
-        one = np.stack([p[:, i], np.zeros(p.shape[0])], axis=1)  # the corner in the front slot
-        for w in ground_contact_warnings(speed_kph, one, clearance, what):
-            out.append(name + w.removeprefix("front"))
-    return out
+    ground_contact_warnings`) per corner: one per column of ``probability`` (n, 4)."""
+    return ground_contact_warnings(speed_kph, probability, clearance, what, names=CORNERS)
 
 
 def _filters(lin: FullLinearModel, road) -> tuple[object, np.ndarray]:
@@ -186,10 +179,10 @@ def full_ride_height_variance(lin: FullLinearModel, road, coherence, freq) -> np
     numpy.ndarray (n, 4)
         [m^2] per speed and corner (0 at rest, where the road has no PSD).
     """
-    from aeroride.core.clearance import _grid  # the half car's grid check and message
+    from aeroride.core.clearance import checked_grid  # the half car's grid check, message
 
     checks.instance(lin, FullLinearModel, "full_ride_height_variance()", "a FullLinearModel")
-    f = _grid(freq, "full_ride_height_variance()")
+    f = checked_grid(freq, "full_ride_height_variance()")
     return np.maximum(_sums(lin, road, coherence, f, simpson_weights(f)[None, :])[:, 0], 0.0)
 
 
