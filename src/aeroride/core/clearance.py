@@ -177,9 +177,53 @@ def _frf(model: LinearModel, freq: np.ndarray, contact_length, wheelbase: float)
 def _variance_sums(lin, road, freq, weights, contact_length, rows=None) -> np.ndarray:
     """Weighted sums over ``freq`` of the ride-height PSD: (n, 2 axles, k) for weights (k, f).
 
-    ``rows``: the speed indices wanted (default all). The FRF is evaluated in blocks of at most
-    ``MAX_SPECTRUM_VALUES`` speed-frequency pairs.
+    ``rows``: the speed indices wanted (default all). With numba and point contact the fused
+    kernel takes them (:func:`_kernel_sums`), else (and for the speeds it does not take) the
+    numpy chain (:func:`_chain_sums`).
     """
+    got = _kernel_sums(lin, road, freq, weights, contact_length, rows)
+    if got is None:
+        return _chain_sums(lin, road, freq, weights, contact_length, rows)
+    sums, rest = got
+    if rest.size:
+        picked = rest if rows is None else np.asarray(rows)[rest]
+        sums[rest] = _chain_sums(lin, road, freq, weights, contact_length, picked)
+    return sums
+
+
+def _kernel_sums(lin, road, freq, weights, contact_length, rows=None):
+    """The ride-height PSD sums by the fused kernel (:func:`aeroride.core._kernel.fused_sums`
+    on the two ride-height rows, their pole pairs compiled): ``(sums, rest)``, ``rest`` the
+    positions it left (ill-conditioned or unpaired poles), or None (no numba, or a tyre contact
+    filter, which the kernel does not take)."""
+    from aeroride.core._kernel import _compiled_pairs, fused_sums, road_factors
+    from aeroride.core.response import _check_road
+
+    if np.any(np.asarray(contact_length, dtype=float) != 0.0):
+        return None
+    model = _ride_height_model(lin)
+    speed = np.asarray(lin.speed, dtype=float)
+    if rows is not None:
+        model, speed = model.rows(rows), speed[rows]
+    got = _compiled_pairs(model, model.Cm)
+    if got is None:
+        return None
+    _check_road(road, freq, speed)  # a bad road fails as the numpy chain's does
+    ok, pairs = got
+    scale, shape = road_factors(road, freq, speed)
+    shp = shape if shape.shape[0] == 1 else shape[ok]
+    out = np.zeros((speed.size, 2, weights.shape[0]))
+    d, e = model.Dm[ok], model.Em[ok]
+    done = fused_sums(freq, pairs, d, e, model.tau[ok], scale[ok], shp, weights)
+    out[ok] = done.transpose(0, 2, 1)
+    rest = np.ones(speed.size, dtype=bool)
+    rest[ok] = False
+    return out, np.flatnonzero(rest)
+
+
+def _chain_sums(lin, road, freq, weights, contact_length, rows=None) -> np.ndarray:
+    """:func:`_variance_sums` by the numpy chain: the FRF evaluated in blocks of at most
+    ``MAX_SPECTRUM_VALUES`` speed-frequency pairs."""
     model, speed = _ride_height_model(lin), np.asarray(lin.speed, dtype=float)
     if rows is not None:
         model, speed = model.rows(rows), speed[rows]
@@ -197,7 +241,7 @@ def _variance_sums(lin, road, freq, weights, contact_length, rows=None) -> np.nd
     return out
 
 
-def _grid(freq, where: str) -> np.ndarray:
+def checked_grid(freq, where: str) -> np.ndarray:
     try:
         f = np.asarray(freq, dtype=float)
     except (TypeError, ValueError):
@@ -234,7 +278,7 @@ def ride_height_variance(lin: LinearModel, road: RoadPSD, freq, contact_length=(
     """
     checks.instance(lin, LinearModel, "ride_height_variance()", "a LinearModel")
     checks.instance(road, RoadPSD, "ride_height_variance()", "a road (RoadPSD)")
-    f = _grid(freq, "ride_height_variance()")
+    f = checked_grid(freq, "ride_height_variance()")
     return _variance_sums(lin, road, f, simpson_weights(f)[None, :], contact_length)[..., 0]
 
 
@@ -414,9 +458,14 @@ def contact_probability(mean, rms, clearance: float) -> np.ndarray:
 
 
 def ground_contact_warnings(
-    speed_kph, probability, clearance: float, what: str = "tangent model"
+    speed_kph,
+    probability,
+    clearance: float,
+    what: str = "tangent model",
+    names: tuple[str, ...] = AXLES,
 ) -> list[str]:
-    """One warning per axle whose P(ground contact) exceeds ``GROUND_CONTACT_WARNING``.
+    """One warning per axle (or per name of ``names``, one per column of ``probability``: the
+    full car's corners) whose P(ground contact) exceeds ``GROUND_CONTACT_WARNING``.
 
     Names the speed range and the largest probability, as the lift-off warnings do.
 
@@ -424,16 +473,18 @@ def ground_contact_warnings(
     ----------
     speed_kph : array (n,)
         Speeds [km/h].
-    probability : array (n, 2)
+    probability : array (n, len(names))
         P(ride height < clearance) [-] per speed and axle (NaN: no value).
     clearance : float
         Ground clearance [m], for the message.
     what : str
         The model the probability comes from.
+    names : tuple of str
+        The name of each column of ``probability`` (default the axles).
     """
     out = []
     speed_kph = np.asarray(speed_kph, dtype=float)
-    for i, ax in enumerate(AXLES):
+    for i, ax in enumerate(names):
         p = np.nan_to_num(np.asarray(probability, dtype=float)[:, i])
         risky = p > GROUND_CONTACT_WARNING
         if risky.any():

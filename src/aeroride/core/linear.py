@@ -34,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, TypeVar
 
 import numpy as np
@@ -167,6 +168,25 @@ class LinearModel:
         return control.ss(self.A[i], self.B[i], self.Cs[i], self.Ds[i])
 
 
+def axle_damping(axle) -> float:
+    """``axle.damping`` [N*s/m] (the dampers' tangent rate at the wheel), kept per axle: a
+    damper curve's rate at zero velocity costs ~13 us, asked several times per analysis."""
+    try:
+        return _axle_damping(axle)
+    except TypeError:  # an unhashable axle
+        return float(axle.damping)
+
+
+@lru_cache(maxsize=256)
+def _axle_damping(axle) -> float:
+    return float(axle.damping)
+
+
+def _dampings(car) -> list[float]:
+    """The tangent wheel damping [N*s/m] of the (front, rear) axle."""
+    return [axle_damping(car.front), axle_damping(car.rear)]
+
+
 def _per_speed(value, default, n: int, name: str) -> np.ndarray:
     """An (n, 2) array of element rates per speed and axle (the default where None)."""
     if value is None:
@@ -187,7 +207,10 @@ def _first_order(mm, cc, kk, b0, b1, kt, ct):
     damping per speed and axle (n, 2). Also returns ``M^-1 B1`` for the motion outputs.
     """
     n = mm.shape[0]
-    minv = np.linalg.inv(mm)
+    # one mass matrix for every speed (a broadcast view): one inverse, the same numbers
+    minv = (
+        np.broadcast_to(np.linalg.inv(mm[0]), mm.shape) if mm.strides[0] == 0 else np.linalg.inv(mm)
+    )
     minv_b1 = minv @ b1
     zero = np.zeros((n, 4, 4))
     eye = np.broadcast_to(np.eye(4), (n, 4, 4))
@@ -247,13 +270,13 @@ def linearise(
 
     h = sweep.ride_height
     _, _, dczf, dczr = car.aero.axle_coefficients(h[:, 0], h[:, 1])
-    dcz = np.stack([np.stack(dczf, axis=-1), np.stack(dczr, axis=-1)], axis=1)  # (n, 2, 2)
+    dcz = np.array([dczf, dczr]).transpose(2, 0, 1)  # (n, 2 axles, d/dhf and d/dhr)
     rho_s = car.aero.air_density * car.aero.reference_area
     g_stiff = 0.5 * rho_s * sweep.speed[:, None, None] ** 2 * dcz
     g_damp = 0.5 * rho_s * sweep.speed[:, None, None] * dcz
 
     kw = _per_speed(wheel_rate, sweep.axle_rate, n, "wheel_rate")
-    cw = _per_speed(wheel_damping, [car.front.damping, car.rear.damping], n, "wheel_damping")
+    cw = _per_speed(wheel_damping, _dampings(car), n, "wheel_damping")
     kt = _per_speed(tyre_rate, [car.front.tyre_rate, car.rear.tyre_rate], n, "tyre_rate")
     ct = _per_speed(
         tyre_damping, [car.front.tyre_damping, car.rear.tyre_damping], n, "tyre_damping"
