@@ -56,6 +56,17 @@ def main() -> None:
             f"{label:4s} time: tangent analysis {t_tan * 1e3:.1f} ms, equivalent analysis "
             f"{t_eq * 1e3:.1f} ms, ratio {t_eq / t_tan:.2f}"
         )
+    # the analysis options beyond the Gaussian closure (docs/validation.md): their own cost
+    from aeroride.core import analysis
+
+    for flag in ("AERO_QUADRATIC", "AERO_RANGE"):
+        setattr(analysis, flag, True)
+        try:
+            ar.analyze(car, linearisation="equivalent")
+            t_opt = best_of(lambda: ar.analyze(car, linearisation="equivalent"), repeats=3)
+        finally:
+            setattr(analysis, flag, False)
+        print(f"equivalent analysis with {flag}: {t_opt * 1e3:.0f} ms")
     n = 47
     mu = np.linspace(0.0, 0.02, n)
     sigma = np.linspace(0.0, 0.006, n)
