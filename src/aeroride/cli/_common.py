@@ -43,6 +43,7 @@ from aeroride.cli._options import (  # re-exported: every command takes them fro
     parse_one_speed,
     parse_speeds,
     parse_velocity,
+    require_extra,
     road_from_args,
     speeds_from_args,
 )
@@ -85,6 +86,7 @@ __all__ = [
     "parse_speeds",
     "parse_velocity",
     "progress_bar",
+    "require_extra",
     "road_from_args",
     "speeds_from_args",
     "table",

@@ -502,3 +502,60 @@ def fmt_rhpi(value_n_kph, spec: str = ".2f") -> str:
     if value_n_kph is None or not math.isfinite(float(value_n_kph)):
         return "-"
     return format(float(value_n_kph) / 1e3, spec)
+
+
+# --------------------------------------------------------------------------------------------
+# Optional packages
+
+OPTIONAL_EXTRAS: dict[str, tuple[str, str]] = {
+    # top-level module: (what it is, the extra of pyproject.toml that brings it)
+    "matplotlib": ("matplotlib", "plot"),
+    "pandas": ("pandas", "frame"),
+    "bokeh": ("Bokeh", "explore"),
+    "control": ("python-control", "control"),
+    "dask": ("dask.distributed", "dask"),
+    "distributed": ("dask.distributed", "dask"),
+    "asammdf": ("asammdf", "logs"),
+    "numba": ("numba", "fast"),
+}
+"""The optional packages: a command that needs a missing one says which ``pip install``."""
+
+
+def extra_message(module: str, command: str | None, hint: str = "") -> str | None:
+    """The one-line message for a missing optional ``module`` (None: not an optional one).
+
+    Parameters
+    ----------
+    module : str
+        The module that could not be imported (``matplotlib.figure`` counts as
+        ``matplotlib``).
+    command : str or None
+        The subcommand that needs it, named in the message.
+    hint : str
+        Said after the ``pip install`` line (``"or --no-figures"``).
+    """
+    top = module.partition(".")[0]
+    if top not in OPTIONAL_EXTRAS:
+        return None
+    package, extra = OPTIONAL_EXTRAS[top]
+    who = f"aeroride {command}" if command else "aeroride"
+    more = f" ({hint})" if hint else ""
+    return f"{who} needs {package}: pip install 'aeroride[{extra}]'{more}"
+
+
+def require_extra(module: str, command: str, hint: str = "") -> None:
+    """Refuse a command before its work when an optional package it will need is missing.
+
+    Raises
+    ------
+    CliError
+        The one line of :func:`extra_message`.
+    """
+    import importlib.util
+
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        raise CliError(extra_message(module, command, hint) or f"{command} needs {module}")

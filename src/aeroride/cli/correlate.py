@@ -270,6 +270,7 @@ def print_result(con, res: CorrelationResult, used: str) -> None:
 
 
 def run(args) -> int:
+    c.require_extra("matplotlib", "correlate")  # before the fit, not after
     car = c.load_car_arg(args)
     out = Path(args.out)
     OutputDir(out, "correlate", force=args.force).check()  # fail before the fit, not after

@@ -110,6 +110,7 @@ def write_outputs(out, lap: LapResult, title: str, *, force: bool = False) -> li
 
 def run(args) -> int:
     if args.out:
+        c.require_extra("matplotlib", "lap --out")  # before the lap, not after
         OutputDir(args.out, "lap", force=args.force).check()  # refuse before the lap, not after
     car = c.load_car_arg(args)
     params = lap_parameters(car)

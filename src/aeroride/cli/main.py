@@ -147,12 +147,25 @@ def main(argv=None) -> int:
     except AeroRideError as e:
         _fail(str(e))
         return 1
+    except ModuleNotFoundError as e:
+        message = missing_extra_message(e, chosen_command(argv))
+        if message is None:
+            raise
+        _fail(message)
+        return 1
     except MemoryError:
         _fail("out of memory: use fewer speeds, setups or a narrower --band")
         return 1
     except KeyboardInterrupt:
         print("aeroride: interrupted", file=sys.stderr)
         return 130
+
+
+def missing_extra_message(error: ModuleNotFoundError, command: str | None) -> str | None:
+    """The one line for an optional package that is not installed (None: not an optional one)."""
+    from aeroride.cli._options import extra_message
+
+    return extra_message(error.name or "", command)
 
 
 def _run(args) -> int:

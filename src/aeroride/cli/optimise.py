@@ -1,6 +1,7 @@
 """``aeroride optimise [CAR]``: the setup with the best index for the circuits, within limits.
 
-Variables: car-file keys with a range (``--vary KEY=LO:HI``, as ``study --range``), integer with
+Variables: car-file keys with a range (``--range KEY=LO:HI``, as ``study --range``; the old
+spelling ``--vary KEY=LO:HI`` still works), integer with
 ``--integer KEY``; constraints ``--constraint NAME>=V``, ``NAME<=V`` or ``NAME=LO:HI`` in the
 units of :data:`UNITS`; ``--objective`` (two or three give a Pareto front). The work is
 :func:`aeroride.core.optimise.optimise`'s; this module parses, calls, prints and writes
@@ -61,9 +62,12 @@ _CONSTRAINT_HELP = "NAME>=V, NAME<=V or NAME=LO:HI; names [units]: " + ", ".join
 _LIST = {"action": "append", "default": []}
 _OPTIONS = (  # (flag, argparse keywords): a table, one option a line
     ("--circuit-weight", {**_LIST, "metavar": "NAME=W", "help": "weight of a circuit (default 1)"}),
-    ("--vary", {**_LIST, "metavar": "KEY=LO:HI", "help": 'a variable and its range, as study '
-     '--range ("rear.bump_stop_gap=4 mm:8 mm", "front.spring_rate=-20%%:+20%%"); repeatable'}),
-    ("--integer", {**_LIST, "metavar": "KEY", "help": "a --vary key with whole values (clicks)"}),
+    ("--range", {**_LIST, "dest": "ranges", "metavar": "KEY=LO:HI", "help": "a variable and "
+     'its range, as study --range ("rear.bump_stop_gap=4 mm:8 mm", '
+     '"front.spring_rate=-20%%:+20%%"); repeatable'}),
+    # the old spelling (study's --vary is one setting): kept working, not listed
+    ("--vary", {"action": "append", "dest": "ranges", "help": argparse.SUPPRESS}),
+    ("--integer", {**_LIST, "metavar": "KEY", "help": "a --range key with whole values (clicks)"}),
     ("--constraint", {**_LIST, "metavar": "SPEC", "help": _CONSTRAINT_HELP}),
     ("--objective", {**_LIST, "choices": list(OBJECTIVES), "help": "objective (default rhpi); "
      "the first is optimised, two or three also give a Pareto front"}),
@@ -106,14 +110,14 @@ def add_parser(subparsers) -> None:
 def _variables(specs, integers) -> tuple[tuple[Variable, ...], tuple]:
     out, kinds = [], []
     for spec in specs:
-        key, text = split_key_value(spec, "--vary")
-        kind, lo, hi, unit = parse_range(key, text, "--vary")
+        key, text = split_key_value(spec, "--range")
+        kind, lo, hi, unit = parse_range(key, text, "--range")
         shown = "factor" if kind == "scale" else unit
         out.append(Variable(key, lo, hi, integer=key in integers, unit=shown))
         kinds.append((key, kind, unit))
     unknown = set(integers) - {v.key for v in out}
     if unknown:
-        raise c.CliError(f"--integer {sorted(unknown)[0]}: not a --vary key")
+        raise c.CliError(f"--integer {sorted(unknown)[0]}: not a --range key")
     return tuple(out), tuple(kinds)
 
 
@@ -246,7 +250,9 @@ def _coherence(args):
 
 def run(args) -> int:
     con = c.console()
-    variables, kinds = _variables(args.vary, args.integer)
+    if not args.no_figures:  # before the search, not after
+        c.require_extra("matplotlib", "optimise", "or --no-figures")
+    variables, kinds = _variables(args.ranges, args.integer)
     make, car, full = _builder(args, kinds)
     circuits = c.circuits_from_args(args)
     if not full and args.coherence != "isotropic":

@@ -92,6 +92,7 @@ def analyze_for_report(
 
 
 def run(args) -> int:
+    c.require_extra("matplotlib", "report")  # before the analysis, not after
     from aeroride import report  # matplotlib is imported only by the command that needs it
     from aeroride.cli.fullcar import is_full_car_file, run_report
 

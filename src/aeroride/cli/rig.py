@@ -333,6 +333,8 @@ def run(args) -> int:
     from aeroride.errors import AeroRideWarning
 
     clearance_from_args(args)  # a bad length fails before the car is loaded
+    if not args.no_figures:  # before the runs, not after
+        c.require_extra("matplotlib", "rig", "or --no-figures")
     if is_full_car_file(args.car):
         if args.clearance is not None:
             raise c.CliError("--clearance: the full-car rig takes the clearance of its car file")

@@ -150,6 +150,8 @@ def run(args) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PlausibilityWarning)
         clearance_from_args(args)  # a bad length fails before the car is loaded
+        if args.out and not args.no_figures:  # before the study, not after
+            c.require_extra("matplotlib", "study --out", "or --no-figures")
         car = with_clearance(c.load_car_arg(args), args)
         circuits = c.circuits_from_args(args)
         road, _ = c.road_from_args(args)

@@ -7,22 +7,34 @@ The analysis report's names are importable from here as before (``aeroride.repor
 
 from __future__ import annotations
 
-from aeroride import plots
-from aeroride.report.analysis import (
-    CAPTIONS,
-    CIRCUIT_FIGURES,
-    COMMAND,
-    REPORT_FILES,
-    ReportError,
-    check_target,
-    figure_files,
-    figure_names,
-    output_dir,
-    render_figures,
-    render_html,
-    toml_text,
-    write_report,
+import importlib
+
+_ANALYSIS_NAMES = (
+    "CAPTIONS",
+    "CIRCUIT_FIGURES",
+    "COMMAND",
+    "REPORT_FILES",
+    "ReportError",
+    "check_target",
+    "figure_files",
+    "figure_names",
+    "output_dir",
+    "render_figures",
+    "render_html",
+    "toml_text",
+    "write_report",
 )
+
+
+def __getattr__(name: str):
+    """The analysis report's names, loaded on first use: the study and optimise pages (and
+    their ``--no-figures`` runs) import this package without matplotlib."""
+    if name == "plots":
+        return importlib.import_module("aeroride.plots")
+    if name in _ANALYSIS_NAMES:
+        return getattr(importlib.import_module("aeroride.report.analysis"), name)
+    raise AttributeError(f"module 'aeroride.report' has no attribute {name!r}")
+
 
 __all__ = [
     "CAPTIONS",
