@@ -19,6 +19,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from aeroride.core.car import Car
+from aeroride.errors import InputError
 from aeroride.io.units import CarFileError, quantity
 from aeroride.io.variations import (
     BALANCE_SHIFT,
@@ -89,34 +90,61 @@ class Control:
         return max(0, -math.floor(math.log10(self.step) + 1e-9))
 
     def snap(self, value: float) -> float:
-        """``value`` on the slider's grid (anchored on the default), clipped to its range."""
+        """``value`` on the slider's grid (anchored on the default), clipped to its range (what
+        the page's slider shows; the analysis uses the value itself, :meth:`value_of`)."""
         n = round((float(value) - self.default) / self.step)
         snapped = self.default + n * self.step
         return round(min(max(snapped, self.start), self.end), self.digits + 3)
 
+    def value_of(self, value: float) -> float:
+        """The value analysed: ``value`` itself (a script's 510 N/mm is 510 N/mm, not the
+        slider's nearest 515), rounded to a thousandth of the slider's step.
+
+        Raises
+        ------
+        InputError
+            ``value`` is not a finite number inside the control's range.
+        """
+        v = float(value)
+        slack = 1e-9 * (self.end - self.start)
+        if not math.isfinite(v) or not self.start - slack <= v <= self.end + slack:
+            unit = f" {self.unit}" if self.unit else ""
+            raise InputError(
+                f"{self.key}: {v:g}{unit} is outside the explorer's range "
+                f"{self.start:.{self.digits}f} to {self.end:.{self.digits}f}{unit}"
+            )
+        return round(min(max(v, self.start), self.end), self.digits + 3)
+
     def changed(self, value: float) -> bool:
         """Whether ``value`` differs from the default (by more than a hundredth of a step)."""
-        return abs(self.snap(value) - self.default) > 0.01 * self.step
+        return abs(self.value_of(value) - self.default) > 0.01 * self.step
+
+    def _decimals(self, v: float) -> int:
+        """Decimals that show ``v`` exactly: the slider's, more for a value off its grid."""
+        d = self.digits
+        while d < self.digits + 3 and round(v, d) != v:
+            d += 1
+        return d
 
     def text(self, value: float) -> str:
         """The change as the snapshot table shows it: ``"front.spring_rate = 320 N/mm"``."""
-        v = self.snap(value)
+        v = self.value_of(value)
         if self.terms:  # a scale: the aero's, or a damper curve's
-            return f"{self.key} = x{v:.{self.digits}f}"
+            return f"{self.key} = x{v:.{self._decimals(v)}f}"
         if self.key == BALANCE:
-            return f"{BALANCE_SHIFT} = {(v - self.default) / 100:+.{self.digits + 2}f}"
-        return f"{self.key} = {format_quantity(round(v, self.digits + 3), self.unit)}"
+            return f"{BALANCE_SHIFT} = {(v - self.default) / 100:+.{self._decimals(v) + 2}f}"
+        return f"{self.key} = {format_quantity(v, self.unit)}"
 
     def variations(self, value: float) -> tuple[Variation, ...]:
         """The setup variations that put the car at ``value`` (none at the default)."""
         if not self.changed(value):
             return ()
-        v = self.snap(value)
+        v = self.value_of(value)
         if self.terms:  # the aero scale on its polynomial terms, a damper's on its curve
             return tuple(Variation(t, f"x{v:g}", Scale(v)) for t in self.terms)
         if self.key == BALANCE:
             return (vary(BALANCE_SHIFT, f"{(v - self.default) / 100:+.12g}"),)
-        return (vary(self.key, format_quantity(round(v, self.digits + 3), self.unit)),)
+        return (vary(self.key, format_quantity(v, self.unit)),)
 
 
 def _nice_step(span: float) -> float:
@@ -343,6 +371,13 @@ def setup_variations(
         What :func:`aeroride.io.variations.build_car` applies (the aero scale before the
         balance shift, so the shift moves the scaled downforce).
     """
+    known = {c.key for c in controls}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise InputError(
+            f"{printable(unknown[0])}: not a control of the explorer; controls: "
+            + ", ".join(sorted(known))
+        )
     changes: list[str] = []
     variations: list[Variation] = []
     order = sorted(controls, key=lambda c: c.key == BALANCE)

@@ -1,0 +1,67 @@
+"""Edge cases a new user met (third review) in the explorer's API and the figures."""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+from pathlib import Path
+
+import pytest
+
+from tests.project.test_readme import blocks
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def ctx():
+    from aeroride.explore import Context
+    from aeroride.io import load_car
+
+    return Context(load_car(None))
+
+
+def _with(ctx, **values):
+    settings = ctx.defaults()
+    return dataclasses.replace(settings, values={**settings.values, **values})
+
+
+def test_a_script_value_is_analysed_as_given_not_snapped_to_the_slider(ctx):
+    from aeroride.explore.controls import setup_variations
+    from aeroride.io.variations import build_car
+
+    control = next(c for c in ctx.controls if c.key == "rear.spring_rate")
+    off_grid = control.default + 0.75 * control.step  # the slider's nearest is a step away
+    changes, variations = setup_variations(ctx.controls, {"rear.spring_rate": off_grid})
+    assert changes == (f"rear.spring_rate = {off_grid:g} N/mm",)
+    # the car analysed has that rate: 1 N/mm = 1000 N/m, at the spring, rear axle
+    car = build_car(ctx.car, variations)
+    assert car.rear.springs[0].rate == pytest.approx(off_grid * 1e3)
+
+
+def test_a_value_outside_the_range_or_an_unknown_key_is_refused_in_words(ctx):
+    from aeroride.explore import evaluate
+
+    control = next(c for c in ctx.controls if c.key == "rear.spring_rate")
+    out = evaluate(ctx, _with(ctx, **{"rear.spring_rate": control.end * 3}))
+    assert out.car is None
+    (msg,) = [m.text for m in out.messages if m.level == "error"]
+    assert "rear.spring_rate" in msg and "outside the explorer's range" in msg
+    out = evaluate(ctx, _with(ctx, **{"rear.sprng_rate": 510.0}))
+    (msg,) = [m.text for m in out.messages if m.level == "error"]
+    assert "rear.sprng_rate: not a control" in msg and "rear.spring_rate" in msg
+
+
+def test_the_explorer_doc_block_comment_is_what_its_setup_gives(ctx):
+    """docs/explorer.md's block sets control values and shows ``print(out.changes)``'s output in a
+    comment: the changes of those values must be that comment (tests/project/test_readme.py
+    runs the block; this checks the comment, without a second analysis)."""
+    import ast
+
+    from aeroride.explore.controls import setup_variations
+
+    (code,) = [c for lang, _, c in blocks(ROOT / "docs" / "explorer.md") if lang == "python"]
+    (values,) = re.findall(r"values=\{\*\*settings\.values, (.*?)\}\)", code)
+    (shown,) = re.findall(r"print\(out\.changes\)\s+#\s*(.*)$", code, re.MULTILINE)
+    changes, _ = setup_variations(ctx.controls, ast.literal_eval("{" + values + "}"))
+    assert repr(changes) == shown.strip()
