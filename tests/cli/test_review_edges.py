@@ -108,3 +108,50 @@ def test_the_missing_module_message_names_the_extra():
     e = ModuleNotFoundError("No module named 'matplotlib.figure'", name="matplotlib.figure")
     assert "pip install 'aeroride[plot]'" in missing_extra_message(e, "lap")
     assert missing_extra_message(ModuleNotFoundError("x", name="not_an_extra"), "lap") is None
+
+
+# --------------------------------------------------------------------------------------------
+# One option name, one syntax
+
+
+def _parse(argv):
+    from aeroride.cli.main import build_parser
+
+    return build_parser(argv).parse_args(argv)
+
+
+def test_optimise_takes_range_as_study_and_keeps_vary_hidden():
+    from aeroride.cli.main import build_parser
+
+    new = _parse(["optimise", "--range", "rear.bump_stop_gap=3 mm:10 mm"])
+    old = _parse(["optimise", "--vary", "rear.bump_stop_gap=3 mm:10 mm"])
+    assert new.ranges == old.ranges == ["rear.bump_stop_gap=3 mm:10 mm"]
+    sub = build_parser(["optimise"])._subparsers._group_actions[0].choices["optimise"]
+    text = sub.format_help()
+    assert "--range KEY=LO:HI" in text
+    assert "--vary" not in text  # study's --vary is one setting; here it is a hidden old name
+
+
+@pytest.mark.parametrize("spelling", [["0.5", "30"], ["0.5:30"], ["0.5 Hz", "30 Hz"]])
+def test_rig_sweep_range_is_written_as_band_and_the_old_form_works(spelling):
+    from aeroride.cli import _common as c
+
+    args = _parse(["rig", "--sweep-range", *spelling])
+    assert c.parse_band(args.sweep_range, "--sweep-range", min_lo=0.1) == (0.5, 30.0)
+
+
+def test_rig_sweep_range_help_shows_the_band_pair():
+    from aeroride.cli.main import build_parser
+
+    sub = build_parser(["rig"])._subparsers._group_actions[0].choices["rig"]
+    assert "--sweep-range LO HI " in sub.format_help()
+
+
+def test_optimise_takes_clearance_into_every_setup():
+    from aeroride.cli.optimise import _builder
+
+    args = _parse(["optimise", "--clearance", "4 mm", "--range", "rear.bump_stop_gap=3 mm:10 mm"])
+    make, car, full = _builder(args, (("rear.bump_stop_gap", "set", "mm"),))
+    assert not full
+    assert car.ground_clearance == pytest.approx(0.004)
+    assert make({"rear.bump_stop_gap": 6.0}).ground_clearance == pytest.approx(0.004)

@@ -422,13 +422,32 @@ def check_band(
     return float(lo), float(hi)
 
 
-def parse_band(text: str, option: str, *, min_lo: float = 0.0) -> tuple[float, float]:
-    """A band written "LO:HI" in Hz (as ``rig --sweep-range``), checked by :func:`check_band`."""
+def parse_band(text, option: str, *, min_lo: float = 0.0) -> tuple[float, float]:
+    """A band in Hz written as ``--band`` takes it, two values ``LO HI`` (a sequence of two
+    strings, each a bare number in Hz or with a unit), or as one ``"LO:HI"`` (the older form of
+    ``rig --sweep-range``, kept), checked by :func:`check_band`."""
+    parts = [text] if isinstance(text, str) else list(text)
+    if len(parts) == 1:
+        parts = parts[0].split(":")
     try:
-        lo, hi = (float(x) for x in text.split(":"))
+        if len(parts) != 2:
+            raise ValueError
+        lo, hi = (_band_value(x, option) for x in parts)
     except ValueError:
-        raise CliError(f'{option}: expected "LO:HI" in Hz, got "{printable(text)}"') from None
+        got = printable(" ".join([text] if isinstance(text, str) else text))
+        raise CliError(
+            f'{option}: expected LO HI (or "LO:HI") in Hz, e.g. 0.5 30, got "{got}"'
+        ) from None
     return check_band(lo, hi, option, min_lo=min_lo)
+
+
+def _band_value(text: str, option: str) -> float:
+    """One end of a band [Hz]: a bare number, or a frequency with its unit."""
+    text = text.strip()
+    try:
+        return float(text)
+    except ValueError:
+        return number_in(option, "Hz", "a frequency", "30 Hz", judge=False)(text)
 
 
 def band_from_args(args) -> tuple[float, float]:

@@ -22,9 +22,12 @@ from pathlib import Path
 from aeroride import __version__
 from aeroride.cli import _common as c
 from aeroride.cli._options import (
+    add_clearance_argument,
     add_force_argument,
     add_linearisation_argument,
+    clearance_from_args,
     linearisation_from_args,
+    with_clearance,
 )
 from aeroride.core.conventions import KPH
 from aeroride.core.optimise import (
@@ -95,6 +98,7 @@ def add_parser(subparsers) -> None:
         p.add_argument(flag, **kw)
     c.add_analysis_arguments(p)
     add_linearisation_argument(p)
+    add_clearance_argument(p)
     p.add_argument(
         "--coherence",
         default="isotropic",
@@ -229,7 +233,10 @@ def _builder(args, kinds):
     from aeroride.io.carfile import read_car_document
     from aeroride.io.fullcar import full_setup_builder, is_full_car_document
 
+    clearance_from_args(args)  # a bad length fails before the car is loaded
     if args.car is not None and is_full_car_document(read_car_document(args.car)[0]):
+        if args.clearance is not None:
+            raise c.CliError("--clearance: the full car takes the clearance of its car file")
         make = full_setup_builder(args.car, kinds)
         args.car_noted = True  # not the half-car reduction's note (a circuit loads the car)
         c.console().print(
@@ -238,7 +245,7 @@ def _builder(args, kinds):
             soft_wrap=True,
         )
         return make, make.car, True
-    car = c.load_car_arg(args)
+    car = with_clearance(c.load_car_arg(args), args)  # every setup keeps it (as a study's)
     return SetupBuilder(car, kinds), car, False
 
 

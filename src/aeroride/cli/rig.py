@@ -44,7 +44,6 @@ DEFAULT_OUT = "aeroride-rig"
 # (flag, default, help) of the options that take a value as text
 TEXT_OPTIONS = (
     ("--speed", "200 km/h", 'rig speed with its unit, default "200 km/h"'),
-    ("--sweep-range", "0.5:30", 'sweep band "LO:HI" [Hz], default 0.5:30'),
     ("--sweep-velocity", "30 mm/s", 'peak post velocity, default "30 mm/s"'),
     ("--kerb-height", "25 mm", 'kerb step height, default "25 mm"'),
     ("--kerb-ramp", "200 mm", 'kerb ramp length, default "200 mm"'),
@@ -60,7 +59,6 @@ METAVARS = {
     "--speed": "SPEED",
     "--speeds": "SPEC",
     "--weights": "TOML",
-    "--sweep-range": "LO:HI",
     "--sweep-velocity": "VELOCITY",
     "--kerb-height": "LENGTH",
     "--kerb-ramp": "LENGTH",
@@ -118,8 +116,19 @@ FLAGS = (
 )
 
 
+class _Formatter(argparse.HelpFormatter):
+    """``--sweep-range LO HI`` shown as ``--band`` shows its pair (it also takes one "LO:HI")."""
+
+    def _format_args(self, action, default_metavar):
+        if action.dest == "sweep_range":
+            return "LO HI"
+        return super()._format_args(action, default_metavar)
+
+
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("rig", help=HELP, description=HELP + " (seed section 1.1).")
+    p = subparsers.add_parser(
+        "rig", help=HELP, description=HELP + " (seed section 1.1).", formatter_class=_Formatter
+    )
     c.add_car_argument(p)
     p.add_argument(
         "--input",
@@ -159,6 +168,14 @@ def add_parser(subparsers) -> None:
         metavar=("LO", "HI"),
         help="frequency band [Hz] of --compare-linear: the road realisation and the linear RMS "
         f"(default {DEFAULT_BAND[0]:g} {DEFAULT_BAND[1]:g}, as analyze)",
+    )
+    p.add_argument(
+        "--sweep-range",
+        nargs="+",
+        default=["0.5", "30"],
+        metavar="LO HI",
+        help='band of the sine sweep [Hz, or with a unit: "30 Hz"], written as --band (default '
+        '0.5 30; the older "LO:HI" in one word works too)',
     )
     for flag, text in FLAGS:
         p.add_argument(flag, action="store_true", help=text)
