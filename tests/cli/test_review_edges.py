@@ -155,3 +155,32 @@ def test_optimise_takes_clearance_into_every_setup():
     assert not full
     assert car.ground_clearance == pytest.approx(0.004)
     assert make({"rear.bump_stop_gap": 6.0}).ground_clearance == pytest.approx(0.004)
+
+
+# --------------------------------------------------------------------------------------------
+# Labels
+
+
+def test_the_full_car_rig_table_labels_min_ride_height_as_the_half_car_does():
+    from types import SimpleNamespace
+
+    from aeroride.cli import _common as c
+    from aeroride.cli.fullcar import _print_rig
+    from aeroride.cli.rig import LABELS
+
+    idx = SimpleNamespace(
+        values={"min_clearance_front": -0.0106, "min_ride_height": 0.02496},
+        scores={"min_ride_height": 0.312},
+        weights={"min_ride_height": 1.0},
+        corner_table=lambda: {"min_ride_height": [0.025, 0.024, 0.03, 0.031]},
+        overall=0.4,
+        notes=[],
+    )
+    rt = SimpleNamespace(indexes=idx, options={"aero": "map"})
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        _print_rig(c.console(), rt, 150 / 3.6, ("kerb",), [])
+    text = buf.getvalue()
+    label = LABELS["min_ride_height"]
+    assert label == "ride_height_lost (min_ride_height)"
+    assert text.count(label) == 2, text  # the axle table and the per-corner table

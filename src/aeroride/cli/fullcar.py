@@ -341,6 +341,7 @@ def run_rig(args) -> int:
 
 
 def _print_rig(con, rt, speed, kinds, caught) -> None:
+    from aeroride.cli.rig import LABELS
     from aeroride.core.fullcar.rig_indexes import CORNER_SHORT, FULL_UNITS
     from aeroride.core.rig import SCORE_NAMES
     from aeroride.io.rig_export import engineering_value
@@ -356,7 +357,8 @@ def _print_rig(con, rt, speed, kinds, caught) -> None:
         unit = "N/mm" if unit == "N/m" else unit
         val = val * 1e-3 if FULL_UNITS.get(name) == "N/m" else val
         extra = (c.fmt(idx.scores.get(name), ".3f"), c.fmt(idx.weights.get(name), ".2g"))
-        t.add_row(name, c.fmt(val, ".4g"), unit, *(extra if name in SCORE_NAMES else ("", "")))
+        shown = LABELS.get(name, name)  # the half car's labels (the JSON keys stay)
+        t.add_row(shown, c.fmt(val, ".4g"), unit, *(extra if name in SCORE_NAMES else ("", "")))
     c.print_table(con, t)
     table = idx.corner_table()
     if table:
@@ -364,7 +366,7 @@ def _print_rig(con, rt, speed, kinds, caught) -> None:
         for base, row in table.items():
             unit = FULL_UNITS.get(f"{base}_FL", "-")
             scale, shown = (1e3, "mm") if unit == "m" else (1.0, unit)
-            t.add_row(base, *(c.fmt(x * scale, ".4g") for x in row), shown)
+            t.add_row(LABELS.get(base, base), *(c.fmt(x * scale, ".4g") for x in row), shown)
         c.print_table(con, t)
     con.print(f"Overall index (weighted mean of the scores, lower is better): {idx.overall:.3f}")
     c.print_warnings(con, [*idx.notes, *caught])
