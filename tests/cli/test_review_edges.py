@@ -184,3 +184,35 @@ def test_the_full_car_rig_table_labels_min_ride_height_as_the_half_car_does():
     label = LABELS["min_ride_height"]
     assert label == "ride_height_lost (min_ride_height)"
     assert text.count(label) == 2, text  # the axle table and the per-corner table
+
+
+# --------------------------------------------------------------------------------------------
+# Overdamped modes
+
+
+def test_check_prints_an_overdamped_wheel_mode_with_the_time_constants_of_its_real_roots():
+    """The example car's wheel modes at rest are real roots (its low-speed damper rates): the
+    table says "overdamped" and the time constants 1/|l|, taken here from the eigenvalues of
+    the second-order model M x'' + C x' + K x = 0 (its own state matrix, not ``modes``)."""
+    import re
+
+    import numpy as np
+
+    import aeroride as ar
+    from aeroride.core.linear import linearise
+
+    lin = linearise(ar.sweep(ar.load_car(), [0.0]))
+    m, cc, k = lin.M[0], lin.C[0], lin.K[0]
+    n = m.shape[0]
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, cc)]])
+    lam = np.linalg.eigvals(a)
+    real_taus = sorted(1e3 / abs(x.real) for x in lam if abs(x.imag) < 1e-9)
+    assert len(real_taus) == 4  # two wheel modes, two real roots each
+
+    rc, out, err = run_main(["check"])
+    assert rc == 0, err
+    rows = [ln for ln in out.splitlines() if "wheel hop" in ln]
+    assert rows and all("overdamped" in ln for ln in rows), out
+    shown = sorted(float(x) for ln in rows for x in re.findall(r"(\d+\.?\d*) / (\d+\.?\d*)", ln)[0])
+    assert shown == pytest.approx(real_taus, rel=0.02)  # printed to 3 digits
+    assert "two real roots" in out

@@ -6,6 +6,7 @@ import dataclasses
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.project.test_readme import blocks
@@ -65,3 +66,27 @@ def test_the_explorer_doc_block_comment_is_what_its_setup_gives(ctx):
     (shown,) = re.findall(r"print\(out\.changes\)\s+#\s*(.*)$", code, re.MULTILINE)
     changes, _ = setup_variations(ctx.controls, ast.literal_eval("{" + values + "}"))
     assert repr(changes) == shown.strip()
+
+
+@pytest.fixture(scope="module")
+def example_result():
+    import aeroride as ar
+
+    return ar.analyze(ar.load_car(), (), speeds=np.arange(0.0, 231.0, 10.0) / 3.6)
+
+
+def test_the_report_and_the_modes_figure_say_overdamped_for_real_roots(example_result):
+    from aeroride import plots
+    from aeroride.core.stability import overdamped
+    from aeroride.report.analysis import _mode_cell
+
+    md = example_result.modes
+    assert overdamped(md)[0, 2]  # the front wheel at rest: two real roots
+    assert _mode_cell(md, 0, 2).startswith("overdamped (ζ 1.")
+    assert "time constants" in _mode_cell(md, 0, 2)
+    assert not overdamped(md)[0, 0] and "overdamped" not in _mode_cell(md, 0, 0)
+    fig = plots.modes(md)
+    ax = fig.axes[0]
+    dotted = [ln for ln in ax.get_lines() if ln.get_linestyle() == ":"]
+    assert dotted, "no dotted (overdamped) part"
+    assert "overdamped" in ax.get_title()

@@ -8,6 +8,7 @@ import warnings
 from aeroride.cli import _common as c
 from aeroride.core.linear import linearise
 from aeroride.core.modes import modes
+from aeroride.core.stability import mode_text, overdamped
 from aeroride.core.quasistatic import AXLES, sweep
 from aeroride.errors import AeroRideError, PlausibilityWarning
 from aeroride.text import printable
@@ -124,12 +125,21 @@ def _bump_stops(con, car) -> None:
 
 def _modes_at_rest(con, md) -> None:
     con.print()
-    t = c.table(
-        con, "mode", "frequency\nHz", "damping ratio\n-", title="Natural frequencies at rest"
-    )
-    for j, name in enumerate(md.names):
-        t.add_row(name, c.fmt(md.frequency[0, j], ".2f"), c.fmt(md.damping_ratio[0, j], ".3f"))
+    heads = ["mode", "frequency\nHz", "damping ratio\n-"]
+    rows = [(name, *mode_text(md, 0, j)) for j, name in enumerate(md.names)]
+    slow = overdamped(md)[0].any()
+    t = c.table(con, *heads, *(["time constants\nms"] if slow else []),
+                title="Natural frequencies at rest")  # fmt: skip
+    for row in rows:
+        t.add_row(*(row if slow else row[:3]))
     c.print_table(con, t)
+    if slow:
+        con.print(
+            "overdamped: two real roots l1, l2, no oscillation; its damping ratio "
+            "-(l1+l2)/(2 sqrt(l1*l2)) is above 1 and a disturbance decays with the time "
+            "constants 1/|l1| and 1/|l2|",
+            soft_wrap=True,
+        )
 
 
 def _aero(con, car, rest) -> None:

@@ -49,8 +49,11 @@ __all__ = [
     "body_damping",
     "combined_index",
     "margin_text",
+    "mode_text",
+    "mode_time_constants",
     "onset_speed",
     "onset_text",
+    "overdamped",
     "speed_weights",
     "speeds_for_margin",
     "stability_index",
@@ -112,6 +115,48 @@ def onset_text(onset: float | None, v_last: float | None = None) -> str:
     if onset is not None and np.isfinite(onset):
         return f"{to_kph(onset):.0f}"
     return "none" if v_last is None else f"none up to {to_kph(v_last):.0f} km/h"
+
+
+def overdamped(md: ModesResult) -> np.ndarray:
+    """Where a mode is two real roots, not an oscillation: bool (n, 4) per speed and DOF.
+
+    :func:`aeroride.core.modes.modes` gives such a DOF ``damped_frequency`` 0 and ``frequency``
+    ``sqrt(l1*l2)/2pi`` with ``zeta = -(l1+l2)/(2 sqrt(l1*l2)) > 1``, as for a single-DOF
+    oscillator: a frequency at which nothing oscillates. Display it as "overdamped" with its
+    time constants (:func:`mode_time_constants`)."""
+    zeta = np.asarray(md.damping_ratio, dtype=float)
+    still = np.asarray(md.damped_frequency, dtype=float) == 0.0
+    with np.errstate(invalid="ignore"):
+        return still & np.isfinite(zeta) & (zeta > 1.0) & (np.asarray(md.frequency) > 0)
+
+
+def mode_time_constants(md: ModesResult) -> tuple[np.ndarray, np.ndarray]:
+    """The two time constants [s] (n, 4) of each overdamped mode, fast and slow (NaN elsewhere).
+
+    From ``w_n = 2 pi f`` and ``zeta`` of the mode, its roots are
+    ``l = -w_n (zeta -/+ sqrt(zeta^2 - 1))`` and the time constants ``1/|l|``; the decay of a
+    disturbance of that DOF is the sum of the two exponentials.
+    """
+    wn = 2.0 * np.pi * np.asarray(md.frequency, dtype=float)
+    zeta = np.asarray(md.damping_ratio, dtype=float)
+    mask = overdamped(md)
+    root = np.sqrt(np.where(mask, zeta**2 - 1.0, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fast = np.where(mask, 1.0 / (wn * (zeta + root)), np.nan)
+        slow = np.where(mask, 1.0 / (wn * (zeta - root)), np.nan)
+    return fast, slow
+
+
+def mode_text(md: ModesResult, i: int, j: int, digits: str = ".2f") -> tuple[str, str, str]:
+    """(frequency [Hz], damping ratio [-], time constants [ms]) of mode ``j`` at speed index
+    ``i`` for a table: an oscillatory mode reads ("17.26", "0.287", ""), an overdamped one
+    ("overdamped", "1.287", "4.4 / 19.3")."""
+    f, z = md.frequency[i, j], md.damping_ratio[i, j]
+    zt = "-" if not np.isfinite(z) else f"{z:.3f}"
+    if overdamped(md)[i, j]:
+        fast, slow = (x[i, j] * 1e3 for x in mode_time_constants(md))
+        return "overdamped", zt, f"{fast:.3g} / {slow:.3g}"
+    return ("-" if not np.isfinite(f) else f"{f:{digits}}"), zt, ""
 
 
 def _distribution(circuit):

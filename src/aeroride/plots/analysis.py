@@ -20,6 +20,7 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib import ticker as mticker
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from aeroride.core.conventions import to_kph
 from aeroride.core.quasistatic import AXLES
@@ -482,26 +483,42 @@ def modes(md, ax=None) -> Figure:
     """
     fig, axes = _axes(ax, 2, figsize=(12, 4.2))
     v = md.speed_kph
+    from aeroride.core.stability import overdamped
+
     freq = np.where(np.isfinite(md.frequency), md.frequency, np.nan)
     zeta = np.where(np.isfinite(md.damping_ratio), md.damping_ratio, np.nan)
+    slow = overdamped(md)
+    handles = []
     for j, (name, color) in enumerate(zip(md.names, MODE_COLORS, strict=True)):
-        axes[0].plot(v, freq[:, j], color=color, label=name)
-        axes[1].plot(v, zeta[:, j], color=color, label=name)
+        # the whole curve (labelled) dotted, solid over it where the mode oscillates: dotted is
+        # left where it is two real roots (overdamped)
+        for a, y in ((axes[0], freq[:, j]), (axes[1], zeta[:, j])):
+            dots = slow[:, j].any()
+            a.plot(v, y, color=color, label=name, ls=":" if dots else "-", lw=1.6)
+            if dots:
+                a.plot(v, _where(y, ~slow[:, j]), color=color)
+        handles.append(Line2D([], [], color=color, label=name))
     axes[1].axhline(0.0, color="k", lw=0.9)
     for a in axes:
         _mark_unstable(a, v, md.unstable)
         a.set_xlim(v[0], v[-1])
         a.set_xlabel(SPEED_LABEL)
-    handles, labels = axes[0].get_legend_handles_labels()
+    labels = list(md.names)
     if ax is None:
         fig.legend(handles, labels, loc="outside lower center", ncol=len(labels))
     else:
-        axes[0].legend(loc="best", ncol=2)
-    axes[0].set(ylabel="Undamped natural frequency [Hz]", title="Mode frequencies")
+        axes[0].legend(handles, labels, loc="best", ncol=2)
+    title = "Mode frequencies" + ("; dotted: overdamped, no oscillation" if slow.any() else "")
+    axes[0].set(ylabel="Undamped natural frequency [Hz]", title=title)
     axes[0].set_ylim(bottom=0)
     stable = "" if md.unstable.any() else f" (stable at every speed to {v[-1]:.0f} km/h)"
     axes[1].set(ylabel="Damping ratio ζ [-]", title="Mode damping ratios" + stable)
     return fig
+
+
+def _where(y: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``y`` where ``mask``, NaN elsewhere (a line with gaps)."""
+    return np.where(mask, y, np.nan)
 
 
 @_styled

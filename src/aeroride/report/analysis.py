@@ -273,7 +273,8 @@ CAPTIONS = {
     "(the contact-load RMS the tyre sees on average over a lap); lower is better. Bottom: the "
     "circuits' speed distributions (Table 1 statistics or a lap simulation).",
     "modes": "Undamped natural frequency and damping ratio of the four modes vs speed; speeds "
-    "with an unstable root are shaded red.",
+    "with an unstable root are shaded red. Dotted: an overdamped mode (two real roots, damping "
+    "ratio above 1): it does not oscillate, and its frequency is only sqrt(l1*l2)/2pi.",
     "stability": "Top: damping ratio of the body modes (heave, pitch) vs speed and the body "
     "damping the aero-stability index weighs (the smaller of the two; the least damped mode of "
     "all where the model is unstable); dashed: the reference ratio 0.3; red: unstable speeds and "
@@ -360,11 +361,21 @@ def _car_table(res) -> str:
         car_rows.append(
             (
                 f"{name}: frequency [Hz] / damping ratio at rest → {top:.0f} km/h",
-                f"{_num(md.frequency[0, k], '.2f')} / {_num(md.damping_ratio[0, k], '.3f')} → "
-                f"{_num(md.frequency[-1, k], '.2f')} / {_num(md.damping_ratio[-1, k], '.3f')}",
+                f"{_mode_cell(md, 0, k)} → {_mode_cell(md, -1, k)}",
             )
         )
     return _table(["Whole car", "value"], car_rows)
+
+
+def _mode_cell(md, i: int, k: int) -> str:
+    """"4.14 / 0.339", or "overdamped (ζ 1.287; time constants 4.4 / 19.3 ms)" for two real
+    roots (no oscillation: their sqrt(l1*l2)/2pi is not a frequency of anything)."""
+    from aeroride.core.stability import mode_text
+
+    f, z, taus = mode_text(md, i, k)
+    if taus:
+        return f"overdamped (ζ {z}; time constants {taus} ms)"
+    return f"{f} / {z}"
 
 
 def _rhpi_table(res) -> str:
