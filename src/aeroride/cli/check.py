@@ -8,8 +8,8 @@ import warnings
 from aeroride.cli import _common as c
 from aeroride.core.linear import linearise
 from aeroride.core.modes import modes
-from aeroride.core.stability import mode_text, overdamped
 from aeroride.core.quasistatic import AXLES, sweep
+from aeroride.core.stability import mode_text, overdamped
 from aeroride.errors import AeroRideError, PlausibilityWarning
 from aeroride.text import printable
 

@@ -368,7 +368,7 @@ def _car_table(res) -> str:
 
 
 def _mode_cell(md, i: int, k: int) -> str:
-    """"4.14 / 0.339", or "overdamped (ζ 1.287; time constants 4.4 / 19.3 ms)" for two real
+    """ "4.14 / 0.339", or "overdamped (ζ 1.287; time constants 4.4 / 19.3 ms)" for two real
     roots (no oscillation: their sqrt(l1*l2)/2pi is not a frequency of anything)."""
     from aeroride.core.stability import mode_text
 
