@@ -7,6 +7,7 @@ import contextlib
 import io
 import sys
 
+import numpy as np
 import pytest
 
 import aeroride
@@ -216,3 +217,41 @@ def test_check_prints_an_overdamped_wheel_mode_with_the_time_constants_of_its_re
     shown = sorted(float(x) for ln in rows for x in re.findall(r"(\d+\.?\d*) / (\d+\.?\d*)", ln)[0])
     assert shown == pytest.approx(real_taus, rel=0.02)  # printed to 3 digits
     assert "two real roots" in out
+
+
+# --------------------------------------------------------------------------------------------
+# Speeds beyond the car's
+
+
+def test_the_stability_margin_stops_at_the_ground_contact_and_speeds_beyond_the_top_are_noted():
+    """Above its quasi-static ground contact the car is on the ground: the margin says "none up
+    to" that speed, not the last of --speeds; and --speeds past the car's own top speed (its
+    [lap] power and drag) get one note."""
+    import re
+
+    import aeroride as ar
+    from aeroride.core.conventions import to_kph
+
+    car = ar.load_car()
+    rc, out, err = run_main(["analyze", "--speeds", "0:400:20", "--circuit", "1", "--band", "0.5",
+                             "30"])  # fmt: skip
+    assert rc == 0, err
+    ground = ar.sweep(car, np.arange(0, 401, 20) / 3.6).ground_contact_speed
+    assert ground is not None and to_kph(ground) < 400  # the premise: it grounds in the grid
+    (row,) = [ln for ln in out.splitlines() if ln.startswith("circuit 1") and "none up to" in ln]
+    reach = float(re.search(r"none up to (\d+) km/h", row).group(1))
+    assert reach == pytest.approx(to_kph(ground), abs=0.5)
+    assert "ground contact" in row
+    top = to_kph(car.meta["lap"].speed_cap(car.aero.air_density))
+    notes = [ln for ln in out.splitlines() if "beyond the car's own top speed" in ln]
+    assert len(notes) == 1 and f"{top:.0f} km/h" in notes[0]
+
+
+def test_no_top_speed_note_inside_the_cars_speeds():
+    import aeroride as ar
+    from aeroride.cli._options import top_speed_note
+
+    car = ar.load_car()
+    top = car.meta["lap"].speed_cap(car.aero.air_density)
+    assert top_speed_note(car, 0.99 * top, "--speeds") is None
+    assert "--speed is" in top_speed_note(car, 1.02 * top, "--speed")

@@ -46,6 +46,7 @@ from aeroride.cli._options import (  # re-exported: every command takes them fro
     require_extra,
     road_from_args,
     speeds_from_args,
+    top_speed_note,
 )
 from aeroride.core.conventions import to_kph
 from aeroride.errors import CircuitError
@@ -90,6 +91,7 @@ __all__ = [
     "road_from_args",
     "speeds_from_args",
     "table",
+    "top_speed_note",
     "write_output",
 ]
 

@@ -578,3 +578,37 @@ def require_extra(module: str, command: str, hint: str = "") -> None:
         found = False
     if not found:
         raise CliError(extra_message(module, command, hint) or f"{command} needs {module}")
+
+
+def top_speed_note(car, v_max: float, option: str) -> str | None:
+    """A one-line note when ``option`` asks for speeds above the car's own top speed.
+
+    Parameters
+    ----------
+    car : Car
+        A car whose file may have a ``[lap]`` table (power and drag: its top speed).
+    v_max : float
+        The highest speed asked for [m/s].
+    option : str
+        The option that asked (``"--speeds"``, ``"--speed"``).
+
+    Returns
+    -------
+    str or None
+        None when the car has no top speed or ``v_max`` is within it.
+    """
+    lap = (getattr(car, "meta", None) or {}).get("lap")
+    if lap is None:
+        return None
+    try:
+        cap = float(lap.speed_cap(car.aero.air_density))
+    except (AttributeError, ArithmeticError, ValueError):
+        return None
+    if not np.isfinite(cap) or v_max <= cap * (1.0 + 1e-9):
+        return None
+    return (
+        f"{option} {'go to' if option.endswith('s') else 'is'} {to_kph(v_max):.0f} km/h, "
+        f"beyond the car's own top speed of "
+        f"{to_kph(cap):.0f} km/h (its [lap] power and drag): the car never reaches the speeds "
+        "above it"
+    )

@@ -201,7 +201,7 @@ def stability_table(con, res):
         title="Aero-stability index per circuit (higher is better)",
     )
     for circ in res.rhpi.circuits:
-        st = stability_index(res.modes, circ)
+        st = stability_index(res.modes, circ, v_physical=res.sweep.ground_contact_speed)
         t.add_row(
             printable(circ.name),
             c.fmt(st.index, ".2f"),
@@ -242,7 +242,7 @@ def run(args) -> int:
             "S: the time-weighted body (heave, pitch) damping ratio over 0.3, less a penalty when "
             "the onset of instability is within 20 % of the circuit's top speed "
             "(docs/optimisation.md); margin: onset over the top speed, or 'none up to' the last "
-            "analysed speed"
+            "analysed speed off the ground (the quasi-static ground contact ends the search)"
         )
         con.print()
     c.print_table(con, summary_table(con, res))
@@ -261,7 +261,8 @@ def run(args) -> int:
         + (", ".join(f"{v:.0f}" for v in unstable) + " km/h" if unstable else "none")
     )
     con.print()
-    c.print_warnings(con, res.warnings)
+    beyond = c.top_speed_note(car, float(speeds[-1]), "--speeds") if args.speeds else None
+    c.print_warnings(con, [*([beyond] if beyond else []), *res.warnings])
     if skipped:  # nothing written: a failed command leaves a previous JSON as it was
         names = ", ".join(repr(printable(circ.name)) for circ, _ in skipped)
         if len(skipped) == 1:

@@ -23,6 +23,7 @@ from aeroride.cli._options import (
 )
 from aeroride.core.car import AERO_DATUMS
 from aeroride.core.conventions import DEFAULT_BAND, to_kph
+from aeroride.errors import AeroRideWarning
 from aeroride.io.export import write_csv, write_json
 from aeroride.io.outputs import OutputDir
 from aeroride.io.rig_export import (
@@ -365,6 +366,9 @@ def run(args) -> int:
 def _run(args, caught) -> int:
     car = with_clearance(c.load_car_arg(args), args)
     speed = c.parse_one_speed(args.speed, "--speed")
+    beyond = c.top_speed_note(car, speed, "--speed")
+    if beyond:  # printed with the run's warnings
+        warnings.warn(beyond, AeroRideWarning, stacklevel=1)
     for flag, zero in (("--duration", False), ("--road-scale", False), ("--small-scale", True)):
         c.finite_positive(getattr(args, flag[2:].replace("-", "_")), flag, "-", zero=zero)
     road, _ = c.road_from_args(args)

@@ -75,6 +75,7 @@ class StabilityIndex:
     onset: float | None  # [m/s] lowest unstable speed; None: stable at every analysed speed
     margin: float  # [-] (onset - v_top) / v_top (a lower bound when onset is None)
     v_top: float  # [m/s] the circuit's top speed
+    limit: str = ""  # why the search stopped short of the last analysed speed ("ground contact")
 
     def as_dict(self) -> dict:
         """Plain numbers, speeds in km/h, for JSON."""
@@ -102,6 +103,13 @@ def margin_text(st: StabilityIndex, percent: str = " %") -> str:
         return "none"
     top = to_kph(st.v_top)
     reach = top * (1.0 + st.margin)
+    first = f"{st.limit}, " if st.limit else ""  # the search stopped on the ground
+    if st.limit and st.margin >= 0.005:
+        return f"none up to {reach:.0f} km/h ({first}top speed + {100 * st.margin:.0f} %)"
+    if st.limit and st.margin > -0.005:
+        return f"none up to {reach:.0f} km/h ({first}top speed)"
+    if st.limit:
+        return f"none up to {reach:.0f} km/h ({first}below the top speed, {top:.0f} km/h)"
     if abs(st.margin) < 0.005:  # the analysed speeds end at the top speed: nothing seen beyond
         return f"none up to {reach:.0f} km/h (top speed)"
     if st.margin < 0:
@@ -261,7 +269,9 @@ def onset_speed(md: ModesResult) -> float | None:
     return float(v[k - 1] + np.clip(t, 0.0, 1.0) * (v[k] - v[k - 1]))
 
 
-def stability_index(md: ModesResult, circuit) -> StabilityIndex:
+def stability_index(
+    md: ModesResult, circuit, *, v_physical: float | None = None, limit: str = "ground contact"
+) -> StabilityIndex:
     """The aero-stability index of a setup on a circuit (module docstring).
 
     Parameters
@@ -270,6 +280,12 @@ def stability_index(md: ModesResult, circuit) -> StabilityIndex:
         The modes over the analysed speeds [m/s] (``analyze(car).modes``).
     circuit : Circuit
         The circuit: its window or time-at-speed distribution weights the speeds.
+    v_physical : float, optional
+        The last physical speed [m/s] (``analyze(car).sweep.ground_contact_speed``: above it
+        the car is on the ground and the model's modes describe nothing). An onset above it is
+        not one, and "stable up to" stops there; None: every analysed speed counts.
+    limit : str
+        What ``v_physical`` is, for :func:`margin_text` ("ground contact").
 
     Returns
     -------
@@ -280,7 +296,11 @@ def stability_index(md: ModesResult, circuit) -> StabilityIndex:
     used = w > 0
     v_top = circuit_span(circuit)[1]
     onset = onset_speed(md)
-    reach = float(md.speed[-1]) if onset is None else onset
+    last = float(md.speed[-1])
+    cut = v_physical is not None and np.isfinite(v_physical) and v_physical < last
+    if cut and onset is not None and onset > v_physical:
+        onset = None  # on the ground: not an instability of the car on its springs
+    reach = (min(last, float(v_physical)) if cut else last) if onset is None else onset
     margin = (reach - v_top) / v_top if v_top > 0 else np.inf
     zw = float(w @ z)
     penalty = 0.0 if onset is None else max(0.0, 1.0 - margin / MARGIN_REF)
@@ -292,6 +312,7 @@ def stability_index(md: ModesResult, circuit) -> StabilityIndex:
         onset=onset,
         margin=float(margin),
         v_top=v_top,
+        limit=limit if cut and onset is None else "",
     )
 
 

@@ -522,7 +522,7 @@ def _where(y: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 
 @_styled
-def stability(md, circuits=(), ax=None) -> Figure:
+def stability(md, circuits=(), ax=None, v_physical=None) -> Figure:
     """The aero-stability index's inputs: the body-mode damping ratio vs speed and, below, the
     speeds each circuit is driven at with its index S (docs/optimisation.md).
 
@@ -532,7 +532,8 @@ def stability(md, circuits=(), ax=None) -> Figure:
     Bottom: each circuit's speeds (where its time-at-speed distribution has time), the top speed
     plus the 20 % margin as a tick, and S.
 
-    ``ax`` is one axes (the curves only) or two (curves, circuit strip).
+    ``ax`` is one axes (the curves only) or two (curves, circuit strip); ``v_physical`` [m/s]
+    the last physical speed (the quasi-static ground contact), where the margin's search stops.
     """
     from aeroride.core.stability import (
         BODY_MODES,
@@ -569,12 +570,19 @@ def stability(md, circuits=(), ax=None) -> Figure:
     a.axhline(0.0, color="k", lw=0.8)
     _mark_unstable(a, v, md.unstable)
     onset = onset_speed(md)
+    ground = None if v_physical is None or to_kph(v_physical) >= v[-1] else to_kph(v_physical)
+    if onset is not None and ground is not None and to_kph(onset) > ground:
+        onset = None  # on the ground: not an instability of the car on its springs
     if onset is not None:
         _mark_speed(a, to_kph(onset), UNSTABLE, f"onset of instability {to_kph(onset):.0f} km/h")
+    if ground is not None:
+        a.axvspan(ground, v[-1], color="#8c6d46", alpha=0.13, lw=0, label="on the ground")
     where = (
         f"unstable from {to_kph(onset):.0f} km/h"
         if onset is not None
-        else (f"stable at every analysed speed to {v[-1]:.0f} km/h")
+        else f"stable up to the ground contact at {ground:.0f} km/h"
+        if ground is not None
+        else f"stable at every analysed speed to {v[-1]:.0f} km/h"
     )
     a.set(ylabel="Damping ratio ζ [-]", title=f"Body-mode damping vs speed ({where})")
     reach = max([v[-1], *(to_kph(circuit_span(c)[1]) * (1 + MARGIN_REF) for c in circuits)])
@@ -586,18 +594,18 @@ def stability(md, circuits=(), ax=None) -> Figure:
     if strip is None or not circuits:
         a.set_xlabel(SPEED_LABEL)
         return fig
-    _stability_strip(strip, md, circuits)
+    _stability_strip(strip, md, circuits, v_physical)
     return fig
 
 
-def _stability_strip(strip, md, circuits) -> None:
+def _stability_strip(strip, md, circuits, v_physical=None) -> None:
     """One bar per circuit over the speeds it is driven at, its S and margin, and a tick at
     the top speed plus the margin the index asks for."""
     from aeroride.core.stability import MARGIN_REF, circuit_span, margin_text, stability_index
 
     for k, c in enumerate(circuits):
         lo, hi = (to_kph(x) for x in circuit_span(c))
-        st = stability_index(md, c)
+        st = stability_index(md, c, v_physical=v_physical)
         strip.barh(k, hi - lo, left=lo, height=0.72, color="#b9b9b9", gid=c.name)
         strip.plot([hi * (1 + MARGIN_REF)] * 2, [k - 0.36, k + 0.36], color=UNSTABLE, lw=1.4)
         margin = margin_text(st)
@@ -703,7 +711,7 @@ def figure(res, name: str, circuits=None) -> Figure:
         "contact_load_rms": lambda: contact_load_rms(resp, circuits),
         "rhpi_bars": lambda: rhpi_bars(res.rhpi),
         "modes": lambda: modes(res.modes),
-        "stability": lambda: stability(res.modes, circuits),
+        "stability": lambda: stability(res.modes, circuits, v_physical=sw.ground_contact_speed),
         "damper_curves": lambda: _damper_curves(res),
         "rhpi_t": lambda: _rhpi_t(res),
     }

@@ -278,7 +278,8 @@ CAPTIONS = {
     "stability": "Top: damping ratio of the body modes (heave, pitch) vs speed and the body "
     "damping the aero-stability index weighs (the smaller of the two; the least damped mode of "
     "all where the model is unstable); dashed: the reference ratio 0.3; red: unstable speeds and "
-    "the onset of instability; grey: beyond the analysed speeds. Bottom: the speeds each circuit "
+    "the onset of instability; brown: on the ground (above the quasi-static ground contact); "
+    "grey: beyond the analysed speeds. Bottom: the speeds each circuit "
     "is driven at, its index S and margin; red tick: the top speed plus 20 %, where the onset "
     "should lie at the earliest.",
 }
@@ -429,7 +430,14 @@ def _stability_section(res) -> str:
     md = res.modes
     top = md.speed_kph[-1]
     onset = onset_speed(md)
-    if onset is None:
+    ground = res.sweep.ground_contact_speed
+    if ground is not None and to_kph(ground) < top and (onset is None or onset > ground):
+        verdict = (
+            "The linear model is stable up to the quasi-static ground contact at "
+            f"{to_kph(ground):.0f} km/h; the speeds above it (to {top:.0f} km/h) are on the "
+            "ground and say nothing of the car's stability."
+        )
+    elif onset is None:
         verdict = f"The linear model is stable at every analysed speed, up to {top:.0f} km/h."
     else:
         verdict = (
@@ -449,7 +457,7 @@ def _stability_section(res) -> str:
         return intro
     rows = []
     for c in res.rhpi.circuits:
-        st = stability_index(md, c)
+        st = stability_index(md, c, v_physical=res.sweep.ground_contact_speed)
         rows.append(
             (
                 _e(c.name),
