@@ -13,8 +13,10 @@ The seed paper, section 1.1 (four- and seven-post rig testing, sine sweep, kerb 
 from __future__ import annotations
 
 import math
+import sys
 import warnings
 from dataclasses import dataclass, replace
+from pathlib import Path
 from typing import Literal, Protocol
 
 import numpy as np
@@ -31,6 +33,22 @@ class TemporalPSD(Protocol):
     """A road as the rig needs it: a one-sided temporal PSD [m^2/Hz] at speeds [m/s]."""
 
     def temporal_psd(self, freq, speed) -> np.ndarray: ...
+
+
+_PACKAGE = str(Path(__file__).parents[2])  # .../aeroride, as the frames spell it
+
+
+def user_stacklevel() -> int:
+    """The ``stacklevel`` of the first caller outside aeroride, for ``warnings.warn`` in the
+    function that calls this: a rig warning names the user's line (``rig.rig_test(car, v)``),
+    not the package's internal call, and the same condition met through several internal calls
+    of one user line is one warning (Python shows a warning once per text and line)."""
+    frame = sys._getframe(1)
+    level = 1
+    while frame is not None and frame.f_code.co_filename.startswith(_PACKAGE):
+        frame = frame.f_back  # type: ignore[assignment]
+        level += 1
+    return level
 
 
 def _finite(value, what: str, *, positive: bool = True, zero: bool = False) -> float:
@@ -404,7 +422,7 @@ def profile_input(
             f"{speed * 3.6:.4g} km/h; the {record:.4g} s record plays its first "
             f"{speed * record / 1e3:.4g} km ({100 * record / period:.3g} %)",
             AeroRideWarning,
-            stacklevel=2,
+            stacklevel=user_stacklevel(),
         )
     return HarmonicInput(
         k=k[keep],

@@ -45,7 +45,7 @@ from aeroride.core.model import (
 )
 from aeroride.core.quasistatic import sweep
 from aeroride.core.rig import fast, rhs
-from aeroride.core.rig.inputs import RigInput
+from aeroride.core.rig.inputs import RigInput, user_stacklevel
 from aeroride.core.rig.options import (
     MAX_BATCH_STEPS,
     MAX_RUN_STEPS,
@@ -515,7 +515,7 @@ def simulate_batch(
             f"a rig run at {speeds.max() * 3.6:.4g} km/h: above {TOP_SPEED * 3.6:.0f} km/h, "
             "faster than circuit race cars run; the aeromap is used far from where it was fitted",
             PlausibilityWarning,
-            stacklevel=2,
+            stacklevel=user_stacklevel(),
         )
     if vectorise is None:
         longest = max(_steps(i, opts.step, opts.every)[1] for i in inputs)
@@ -525,7 +525,7 @@ def simulate_batch(
         _result(car, float(speeds[r]), inputs[r], run, x0s[r], opts) for r, run in enumerate(runs)
     )
     for message in aeromap_warnings(results):
-        warnings.warn(message, AeroRideWarning, stacklevel=2)
+        warnings.warn(message, AeroRideWarning, stacklevel=user_stacklevel())
     return results
 
 
@@ -568,7 +568,7 @@ def aeromap_warnings(results: Sequence[RigResult]) -> list[str]:
             f"rig: the {ax} ride height the aeromap sees leaves its grid{span} in {runs} "
             f"({lo_h * 1e3:.1f} to {hi_h * 1e3:.1f} mm, outside up to {100 * most:.3g} % of "
             f"the record): the map is extrapolated there ({how}), its values and slopes are a "
-            "guess"
+            "guess" + _datum_note(hits[0][0])
         )
     return out
 
@@ -601,8 +601,22 @@ def _clip_warnings(results: Sequence[RigResult]) -> list[str]:
             f"({lo * 1e3:.1f} to {hi * 1e3:.1f} mm, {which}) in {runs} ({lo_h * 1e3:.1f} to "
             f"{hi_h * 1e3:.1f} mm, outside up to {100 * most:.3g} % of the record): the ride "
             "height is clipped there, so the aero loads are held at the range's edge"
+            + _datum_note(r0)
         )
     return out
+
+
+def _datum_note(r: RigResult) -> str:
+    """Which ride height the aeromap read, and the way out when it is the mean-plane one."""
+    effective = "effective ride heights (with the induced angle of attack of the body's motion)"
+    if r.aero_datum != "mean plane":
+        return f"; these are {effective} above the posts (the road datum)"
+    return (
+        f"; these are {effective} above the mean plane of the road (the car's aero.datum), "
+        'which the road\'s long waves move with the car: the datum "road" (RigOptions('
+        "aero_on_road=True), aeroride rig --aero-datum road) measures them above the posts "
+        "and keeps those waves out of the aero"
+    )
 
 
 def _aero(car: Car, speed: float, q, dq, road, x0, options: RigOptions) -> np.ndarray:
