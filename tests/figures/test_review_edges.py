@@ -90,3 +90,20 @@ def test_the_report_and_the_modes_figure_say_overdamped_for_real_roots(example_r
     dotted = [ln for ln in ax.get_lines() if ln.get_linestyle() == ":"]
     assert dotted, "no dotted (overdamped) part"
     assert "overdamped" in ax.get_title()
+
+
+def test_the_axle_stiffness_legend_is_off_the_axes(example_result):
+    from aeroride import plots
+
+    fig = plots.axle_rates(example_result.sweep)
+    (ax,) = fig.axes
+    assert ax.get_legend() is None  # not on the curves (the bump-stop step sits at the left)
+    assert len(fig.legends) == 1 and len(fig.legends[0].get_texts()) == 6
+
+
+def test_the_report_wraps_the_car_inputs():
+    from aeroride.report.html import page
+
+    html = page("t", "<pre>x</pre>")
+    css = html[html.index("pre {") : html.index("}", html.index("pre {"))]
+    assert "white-space: pre-wrap" in css  # long bump-stop tables wrap, in print too

@@ -253,7 +253,11 @@ def axle_rates(sweep, ax=None) -> Figure:
     )
     a.set_xlim(v[0], v[-1])
     a.set_ylim(bottom=0)
-    a.legend(loc="upper left", ncol=2)
+    if ax is None:  # below the axes, off the curves (a step sits where a legend would)
+        handles, labels = a.get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=3)
+    else:
+        a.legend(loc="best", ncol=2)
     return fig
 
 

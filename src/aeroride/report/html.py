@@ -39,7 +39,7 @@ figure.half { display: inline-block; vertical-align: top; width: 49%; margin-rig
 figure img { max-width: 100%; height: auto; border: 1px solid #eee; }
 figcaption { color: #444; font-size: 0.92em; margin-top: 0.3em; }
 pre { background: #f7f7f7; border: 1px solid #e5e5e5; padding: 0.8em; overflow-x: auto;
-      font-size: 0.85em; }
+      font-size: 0.85em; white-space: pre-wrap; overflow-wrap: anywhere; }
 .scroll { overflow-x: auto; }
 nav a { margin-right: 1em; }
 footer { margin-top: 3em; color: #777; font-size: 0.85em; }
