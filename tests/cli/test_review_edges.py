@@ -6,6 +6,8 @@ from __future__ import annotations
 import contextlib
 import io
 import sys
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -255,3 +257,36 @@ def test_no_top_speed_note_inside_the_cars_speeds():
     top = car.meta["lap"].speed_cap(car.aero.air_density)
     assert top_speed_note(car, 0.99 * top, "--speeds") is None
     assert "--speed is" in top_speed_note(car, 1.02 * top, "--speed")
+
+
+# --------------------------------------------------------------------------------------------
+# One warning format
+
+
+def test_a_car_file_warning_has_the_prefix_of_every_commands_warnings(tmp_path, capsys):
+    from aeroride.cli.main import main as run
+    from aeroride.io import carfile
+
+    text = Path(carfile.__file__).parent.parent.joinpath("data", "f3.toml").read_text()
+    soft = text.replace('tyre_rate = "200 N/mm"', 'tyre_rate = "20 N/mm"', 1)
+    assert soft != text
+    (tmp_path / "soft.toml").write_text(soft, encoding="utf-8")
+    with warnings.catch_warnings():  # restores the display afterwards
+        warnings.simplefilter("always")
+        assert run(["static", str(tmp_path / "soft.toml"), "--speeds", "0:100:50"]) == 0
+    cap = capsys.readouterr()
+    (line,) = [ln for ln in cap.err.splitlines() if "front.tyre_rate" in ln]
+    assert line.startswith("WARNING: ") and "soft.toml" in line  # as check and print_warnings
+    assert "aeroride: warning:" not in cap.err
+
+
+def test_the_rhpi_window_message_keeps_its_speeds_inside_the_window():
+    from types import SimpleNamespace
+
+    from aeroride.core.rhpi import _span_error
+
+    v = np.arange(0.0, 225.0, 5.0)  # [km/h] grid; the window 56-216 is covered by 55 and 220
+    resp = SimpleNamespace(speed_kph=v, valid=v < 110)
+    msg = _span_error(resp, 56.0, 216.0, "window")
+    assert "from 110 to 215 km/h inside its window 56-216 km/h" in msg
+    assert "the grid speed 220 km/h that covers its end" in msg

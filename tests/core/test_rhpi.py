@@ -131,7 +131,8 @@ def test_skip_policy_indexes_the_valid_windows_and_lists_the_rest():
     # constant RMS: the integral is RMS * width, 100 N * 100 km/h and 50 N * 100 km/h
     np.testing.assert_allclose(res.index[0], [10_000.0, 5_000.0, 7_500.0], rtol=1e-12)
     assert [c for c, _ in res.skipped] == [hot, far]
-    assert "200, 205 km/h" in res.skipped[0][1] and "outside" in res.skipped[1][1]
+    assert "at 200 km/h inside" in res.skipped[0][1] and "205 km/h" in res.skipped[0][1]
+    assert "outside" in res.skipped[1][1]
     assert list(res.as_dict()) == ["ok"]  # the JSON of the indexed circuits is unchanged
     empty = ar.rhpi(resp, [far], on_invalid="skip")
     assert empty.index.shape == (0, 3) and len(empty.skipped) == 1

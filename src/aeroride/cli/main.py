@@ -26,8 +26,8 @@ if "numpy" not in sys.modules:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from aeroride import __version__
-from aeroride.errors import AeroRideError
-from aeroride.text import plain_warnings, printable
+from aeroride.errors import AeroRideError, AeroRideWarning
+from aeroride.text import printable
 
 COMMANDS: dict[str, tuple[str, str]] = {
     # name: (module, help); the help is the module's HELP (tests/cli/test_startup.py checks it)
@@ -133,11 +133,12 @@ def main(argv=None) -> int:
 
     Exit codes: 0 success, 1 an aeroride error (the message says what and where), 2 a usage
     error (argparse), 130 interrupted (Ctrl-C, also while the modules are still loading).
-    aeroride's warnings print as one line, ``aeroride: warning: <message>``, on every command.
+    aeroride's warnings print as one line, ``WARNING: <message>`` (as every command lists its
+    own warnings), on stderr.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
-        plain_warnings()
+        cli_warnings()
         parser = build_parser(argv)
         args = parser.parse_args(argv)
         if not getattr(args, "func", None):
@@ -159,6 +160,31 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("aeroride: interrupted", file=sys.stderr)
         return 130
+
+
+WARNING_PREFIX = "WARNING: "  # as _common.print_warnings prints a command's own warnings
+_CLI_SHOWS: list = []  # the display functions installed (one per process is enough)
+
+
+def cli_warnings() -> None:
+    """Show aeroride's Python warnings (a car file's plausibility warnings, ...) on stderr as
+    one line with the prefix every command's warning list uses, ``WARNING: <message>``; other
+    warnings keep the default display. Calling it again changes nothing."""
+    import warnings
+
+    default = warnings.showwarning
+    if default in _CLI_SHOWS:
+        return
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if isinstance(category, type) and issubclass(category, AeroRideWarning):
+            text = " ".join(printable(part) for part in str(message).splitlines())
+            print(WARNING_PREFIX + text, file=sys.stderr if file is None else file)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    _CLI_SHOWS.append(show)
+    warnings.showwarning = show
 
 
 def missing_extra_message(error: ModuleNotFoundError, command: str | None) -> str | None:

@@ -266,13 +266,24 @@ def _span_error(resp: ResponseResult, lo: float, hi: float, what: str) -> str | 
     if resp.valid[touched].all():
         return None
     bad = v[touched & ~resp.valid]
-    at = ", ".join(f"{x:.0f}" for x in bad)
-    if bad.size > 4:
-        at = f"{bad.size} speeds from {bad[0]:.0f} to {bad[-1]:.0f}"
-    return (
-        f"no valid contact-load RMS at {at} km/h inside its {what} {lo:.0f}-{hi:.0f} km/h "
-        f"({_invalid_reason(resp, touched & ~resp.valid)})"
+    inside = bad[(bad >= lo - 1e-9) & (bad <= hi + 1e-9)]
+    edge = bad[(bad < lo - 1e-9) | (bad > hi + 1e-9)]  # grid speeds that cover the window's ends
+    grid = ", ".join(f"{x:.0f}" for x in edge)
+    cover = (
+        f"the grid speed {grid} km/h that covers its end"
+        if edge.size == 1
+        else f"the grid speeds {grid} km/h that cover its ends"
     )
+    if inside.size == 0:
+        head = f"no valid contact-load RMS on its {what} {lo:.0f}-{hi:.0f} km/h: at {cover}"
+    else:
+        at = ", ".join(f"{x:.0f}" for x in inside)
+        if inside.size > 4:
+            at = f"{inside.size} speeds from {inside[0]:.0f} to {inside[-1]:.0f}"
+        more = f", and at {cover}" if edge.size else ""
+        head = f"no valid contact-load RMS at {at} km/h inside its {what} {lo:.0f}-{hi:.0f} km/h"
+        head += more
+    return f"{head} ({_invalid_reason(resp, touched & ~resp.valid)})"
 
 
 def _invalid_reason(resp: ResponseResult, bad: np.ndarray) -> str:
