@@ -185,9 +185,9 @@ def test_static_prints_the_sweep(static_run):
 def test_static_json_has_the_sweep_keys(static_run):
     doc = static_run[3]
     n = assert_sweep_keys(doc)
-    assert n == 47  # 0 to 230 km/h in 5 km/h steps
+    assert n == 50  # 0 to 245 km/h in 5 km/h steps (analyze's default: the seed circuits)
     assert doc["speed_kph"][0] == 0.0
-    assert doc["speed_kph"][-1] == pytest.approx(230.0)
+    assert doc["speed_kph"][-1] == pytest.approx(245.0)
     assert doc["ground_contact_kph"] is None
 
 
@@ -398,7 +398,7 @@ def test_analyze_indexes_the_circuits_it_can(tmp_path, capsys):
     assert_one_line_error(rc, captured.err, "circuit 1")
     # the dropped circuit is in the RHPI table with its reason, the others are indexed
     rows = {line.split()[0]: line for line in captured.out.splitlines() if line.strip()}
-    assert "no RHPI" in captured.out and "5 speeds from 200 to 220 km/h" in captured.out
+    assert "no RHPI" in captured.out and "200, 205, 210, 215 km/h inside" in captured.out
     assert "no RHPI" not in rows["slow"] and "kN*km/h" in captured.out
     assert "touches the ground" in captured.out
     assert not out_json.exists()  # a failed command writes nothing

@@ -290,3 +290,51 @@ def test_the_rhpi_window_message_keeps_its_speeds_inside_the_window():
     msg = _span_error(resp, 56.0, 216.0, "window")
     assert "from 110 to 215 km/h inside its window 56-216 km/h" in msg
     assert "the grid speed 220 km/h that covers its end" in msg
+
+
+# --------------------------------------------------------------------------------------------
+# Defaults and the "Wrote" line
+
+
+def test_static_sweeps_analyzes_default_speeds():
+    from aeroride.cli._options import speeds_from_args
+    from aeroride.io.circuits import seed_circuits
+
+    args = _parse(["static"])
+    assert args.speeds is None
+    want = speeds_from_args(_parse(["analyze"]), seed_circuits())  # analyze's default grid
+    rc, out, err = run_main(["static"])
+    assert rc == 0, err
+    rows = [ln.split()[0] for ln in out.splitlines() if ln[:5].strip().isdigit()]
+    assert float(rows[-1]) == pytest.approx(want[-1] * 3.6) and len(rows) == len(want)
+
+
+@pytest.mark.parametrize("command", ["report", "rig", "optimise", "correlate", "study", "lap"])
+def test_every_writing_command_says_the_out_rule_in_its_help(command):
+    from aeroride.cli._options import OUT_RULE
+    from aeroride.cli.main import build_parser
+
+    sub = build_parser([command])._subparsers._group_actions[0].choices[command]
+    helptext = " ".join(sub.format_help().split())
+    assert " ".join(OUT_RULE.split()) in helptext
+
+
+def test_the_wrote_line_has_one_form():
+    from aeroride.cli._common import WROTE_NAMES, wrote_line
+
+    assert wrote_line(["a.json", "b.csv"], "out") == "Wrote a.json, b.csv to out"
+    many = [f"f{i}.png" for i in range(WROTE_NAMES + 3)]
+    assert wrote_line(many, "d").endswith(" and 3 more files to d")
+
+
+def test_lap_out_prints_the_wrote_line(tmp_path, monkeypatch):
+    import aeroride.cli.lap as lap_cli
+
+    def fake(out, lap, title, force=False):  # the figures are tests/figures' (seconds)
+        return [Path(out) / n for n in ("lap.json", "lap.csv", "lap.png")]
+
+    monkeypatch.setattr(lap_cli, "write_outputs", fake)
+    rc, out, err = run_main(["lap", "--circuit", "Spa", "--out", str(tmp_path / "lap")])
+    assert rc == 0, err
+    (line,) = [ln for ln in out.splitlines() if ln.startswith("Wrote ")]
+    assert line.startswith("Wrote lap.json, lap.csv") and line.endswith(str(tmp_path / "lap"))

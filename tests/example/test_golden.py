@@ -46,7 +46,7 @@ def _compare(got, want, where: str = "$") -> None:
     ("argv", "golden"),
     [
         (["analyze", CAR, "--json", "{out}"], "analysis_f3.json"),
-        (["static", CAR, "--json", "{out}"], "static_f3.json"),
+        (["static", CAR, "--speeds", "0:230:5", "--json", "{out}"], "static_f3.json"),
     ],
 )
 def test_cli_json_matches_golden(tmp_path, capsys, argv, golden):

@@ -93,6 +93,7 @@ __all__ = [
     "table",
     "top_speed_note",
     "write_output",
+    "wrote_line",
 ]
 
 # Table rules in plain ASCII for pipes and files (rich's box.SIMPLE drawn with "-").
@@ -431,3 +432,16 @@ def progress_bar(n_total: int, what: str):
     )
     task = bar.add_task(what, total=n_total)
     return bar, lambda done, total: bar.update(task, completed=done)
+
+
+WROTE_NAMES = 6  # files a "Wrote ..." line names before it counts the rest
+
+
+def wrote_line(names: Iterable[str], out) -> str:
+    """The one "Wrote ..." line of a command that writes a folder: ``"Wrote a.json, b.csv to
+    DIR"``, the first :data:`WROTE_NAMES` names and a count of the rest for a long list."""
+    names = [printable(str(n)) for n in names]
+    shown = ", ".join(names[:WROTE_NAMES])
+    if len(names) > WROTE_NAMES:
+        shown += f" and {len(names) - WROTE_NAMES} more files"
+    return f"Wrote {shown} to {printable(str(out))}"

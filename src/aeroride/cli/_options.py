@@ -269,7 +269,7 @@ MAX_BAND_HZ = 200.0  # [Hz] ten times the wheel-hop modes; the grid grows with H
 SPEEDS_HELP = (
     'speeds "START:STOP:STEP" (STOP included), "START:STOP" (step 5) or "0,100,200", in km/h '
     'unless a unit follows ("0:60:2 m/s"); default every 5 km/h from 0 to the fastest circuit\'s '
-    "top speed (to 230 km/h, the seed's range, for a command without circuits)"
+    "top speed, at least 230 km/h (the seed's four circuits, 0-245 km/h, when none is named)"
 )
 
 
@@ -318,6 +318,13 @@ def add_band_argument(parser) -> None:
     )
 
 
+OUT_RULE = (
+    "report, rig, optimise and correlate always write, to ./aeroride-COMMAND by default; study, "
+    "lap and static write only what --out, --json or --csv name"
+)
+"""The ``--out`` rule of the writing commands, said in each one's ``--help``."""
+
+
 def add_out_argument(parser, default: str, what: str = "output") -> None:
     """``--out/-o DIR`` with a default directory, as ``report`` and ``rig`` take it."""
     parser.add_argument(
@@ -326,7 +333,7 @@ def add_out_argument(parser, default: str, what: str = "output") -> None:
         metavar="DIR",
         default=default,
         type=output_dir,
-        help=f"{what} directory (default: ./{default})",
+        help=f"{what} directory (default: ./{default}; {OUT_RULE})",
     )
 
 

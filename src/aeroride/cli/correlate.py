@@ -292,5 +292,5 @@ def run(args) -> int:
     if args.json:
         c.write_output("JSON", args.json, write_json, data)
         con.print(f"Wrote {args.json}")
-    con.print(f"Wrote {out / 'correlation.png'}, correlation.csv, correlation.json, {FITTED_CAR}")
+    con.print(c.wrote_line((p.name for p in od.written), out))
     return 0

@@ -336,7 +336,7 @@ def run_rig(args) -> int:
             rt = _rig_test(args, full, speed, kinds, road, weights)
         _print_rig(con, rt, speed, kinds, [str(w.message) for w in caught])
         _write_rig(od, args, full, speed, rt, kinds)
-    con.print(f"Wrote {', '.join(p.name for p in od.written)} to {printable(out)}")
+    con.print(c.wrote_line((p.name for p in od.written), out))
     return 0
 
 
@@ -501,7 +501,8 @@ def run_report(args) -> int:
     path = write_full_report(res, Path(args.out), rig=rig, force=args.force)
     con = c.console()
     c.print_warnings(con, res.warnings)
-    con.print(f"Report written to {printable(path.parent)}")
+    names = sorted((p.name for p in path.parent.iterdir()), key=lambda n: (n != path.name, n))
+    con.print(c.wrote_line(names, path.parent))
     con.print(f"Open {printable(path)}")
     return 0
 

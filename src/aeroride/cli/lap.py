@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 
 from aeroride.cli import _common as c
-from aeroride.cli._options import add_force_argument, output_dir, output_path
+from aeroride.cli._options import OUT_RULE, add_force_argument, output_dir, output_path
 from aeroride.core.conventions import to_kph
 from aeroride.core.lap import LapResult, resample_line, simulate_lap
 from aeroride.io.carfile import lap_parameters
@@ -54,7 +54,8 @@ def add_parser(subparsers) -> None:
         metavar="DIR",
         default=None,
         type=output_dir,
-        help="write the figures (PNG and SVG), lap.json and lap.csv into DIR",
+        help="write the figures (PNG and SVG), lap.json and lap.csv into DIR (no default: "
+        f"without --out the lap is printed and nothing is written; {OUT_RULE})",
     )
     add_force_argument(p)
     p.set_defaults(func=run)
@@ -137,5 +138,5 @@ def run(args) -> int:
         con.print(f"Wrote {path}")
     if args.out:
         written = write_outputs(args.out, lap, line.name, force=args.force)
-        con.print(f"Wrote {len(written)} files to {printable(args.out)}")
+        con.print(c.wrote_line((p.name for p in written), args.out))
     return 0

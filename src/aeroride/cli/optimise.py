@@ -296,7 +296,7 @@ def run(args) -> int:
         out, res, make, figures=not args.no_figures, force=args.force, signature=sig
     )
     journal.unlink(missing_ok=True)  # everything is in optimise.json now
-    con.print(f"\nWrote {', '.join(p.name for p in written)} to {printable(out)}")
+    con.print("\n" + c.wrote_line((p.name for p in written), out))
     res.require_feasible()
     return 0
 

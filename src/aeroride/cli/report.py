@@ -130,6 +130,7 @@ def run(args) -> int:
     con = c.console()
     if notes or res.warnings:
         c.print_warnings(con, [*notes, *res.warnings])
-    con.print(f"Report written to {printable(path.parent)}")
+    names = sorted((p.name for p in path.parent.iterdir()), key=lambda n: (n != path.name, n))
+    con.print(c.wrote_line(names, path.parent))
     con.print(f"Open {printable(path)}")
     return 0

@@ -384,7 +384,7 @@ def _run(args, caught) -> int:
             _rig_runs(args, con, od, car, speed, kinds, road, (weights, refs), options, caught)
         if args.compare_linear:
             _compare(args, car, con, od, road, options)
-    con.print(f"Wrote {', '.join(p.name for p in od.written)} to {printable(out)}")
+    con.print(c.wrote_line((p.name for p in od.written), out))
     return 0
 
 

@@ -10,6 +10,7 @@ from aeroride.cli._options import (
     with_clearance,
 )
 from aeroride.core.quasistatic import sweep
+from aeroride.io.circuits import seed_circuits
 from aeroride.io.export import sweep_dict, sweep_rows, write_csv, write_json
 from aeroride.text import printable
 
@@ -100,7 +101,7 @@ def print_contacts(con, sw) -> None:
 def run(args) -> int:
     clearance_from_args(args)  # a bad length fails before the car is loaded
     car = with_clearance(c.load_car_arg(args), args)
-    speeds = c.speeds_from_args(args)
+    speeds = c.speeds_from_args(args, seed_circuits())  # analyze's default grid (0-245 km/h)
     sw = sweep(car, speeds)
     con = c.console()
     con.print(f"Car: {printable(car.name)}   File: {printable(c.car_source(car))}")

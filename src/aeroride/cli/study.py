@@ -20,6 +20,7 @@ import numpy as np
 
 from aeroride.cli import _common as c
 from aeroride.cli._options import (
+    OUT_RULE,
     add_clearance_argument,
     add_force_argument,
     add_linearisation_argument,
@@ -63,7 +64,7 @@ def add_parser(subparsers) -> None:
         "-o",
         metavar="DIR",
         help="write CSV, JSON, figures and an HTML page here (no default: without --out the "
-        "study is printed and nothing is written)",
+        f"study is printed and nothing is written; {OUT_RULE})",
     )
     p.add_argument("--no-figures", action="store_true", help="no PNG figures and no HTML page")
     add_force_argument(p)
@@ -180,7 +181,7 @@ def run(args) -> int:
     if args.out:
         out = Path(args.out)
         written = write_outputs(out, res, car, road, figures=not args.no_figures, force=args.force)
-        con.print(f"\nWrote {', '.join(p.name for p in written)} to {printable(out)}")
+        con.print("\n" + c.wrote_line((p.name for p in written), out))
     return 0
 
 
