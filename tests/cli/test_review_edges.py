@@ -81,14 +81,19 @@ def test_a_command_needing_matplotlib_says_the_pip_line_before_its_work(without,
 
 @pytest.mark.parametrize("without", [("matplotlib",)], indirect=True)
 def test_optimise_no_figures_runs_without_matplotlib(without, tmp_path):
-    rc, _out, err = run_main(
+    rc, out, err = run_main(
         ["optimise", "--circuit", "1", "--range", "rear.bump_stop_gap=3 mm:10 mm",
          "--generations", "1", "--popsize", "2", "--speeds", "40:240:20", "--no-figures",
+         "--constraint", "clearance>=1", "--constraint", "ground_contact<=0.99",
          "--out", str(tmp_path / "o")]
     )  # fmt: skip
     assert rc == 0, err
     assert (tmp_path / "o" / "optimise.json").is_file()
     assert "matplotlib" not in sys.modules or sys.modules["matplotlib"] is None
+    # the constraints echoed as written, one count of setups (the history's, baseline included)
+    assert "constraint clearance>=1 [mm]:" in out and "constraint ground_contact<=0.99:" in out
+    n = len((tmp_path / "o" / "history.csv").read_text().strip().splitlines()) - 1
+    assert f"({n} setups evaluated, the baseline included;" in out
 
 
 @pytest.mark.parametrize("without", [("matplotlib",)], indirect=True)
@@ -338,3 +343,15 @@ def test_lap_out_prints_the_wrote_line(tmp_path, monkeypatch):
     assert rc == 0, err
     (line,) = [ln for ln in out.splitlines() if ln.startswith("Wrote ")]
     assert line.startswith("Wrote lap.json, lap.csv") and line.endswith(str(tmp_path / "lap"))
+
+
+def test_optimise_page_helpers_echo_and_format_one_way():
+    from aeroride.core.optimise import Constraint
+    from aeroride.report.optimise import column_format, constraint_text, optimiser_text
+
+    assert constraint_text(Constraint("clearance", low=0.006)) == "clearance>=6 [mm]"
+    assert constraint_text(Constraint("ground_contact", high=0.45)) == "ground_contact<=0.45"
+    assert constraint_text(Constraint("damping", low=0.2, high=0.4)) == "damping=0.2:0.4"
+    spec = column_format([0.6033, 0.594])
+    assert [format(x, spec) for x in (0.6033, 0.594)] == ["0.6033", "0.5940"]
+    assert optimiser_text("a: done.; b: done.") == "a: done; b: done"

@@ -331,8 +331,9 @@ def _search(args, problem: Problem, journal: Path, history, signature) -> Optimi
             bar.stop()
 
 
-def _fmt(name: str, value: float) -> str:
-    return c.fmt_rhpi(value) if OBJECTIVES[name][1] == "N*km/h" else c.fmt(value, ".4g")
+def _fmt(name: str, value: float, spec: str = ".4g") -> str:
+    """An objective's value for the table: RHPI in kN*km/h, the others in ``spec``."""
+    return c.fmt_rhpi(value) if OBJECTIVES[name][1] == "N*km/h" else c.fmt(value, spec)
 
 
 def variable_unit(v) -> str:
@@ -358,8 +359,10 @@ def top_title(n: int = TOP) -> str:
 
 def print_result(con, res: OptimiseResult, car) -> None:
     """The top setups, the constraints at the best, the Pareto knee."""
+    from aeroride.report.optimise import column_format, constraint_text, evaluations_text
+
     p = res.problem
-    title = f"Setup optimisation: {car.name} ({len(res.history)} setups, "
+    title = f"Setup optimisation: {car.name} ({evaluations_text(res)}; "
     c.heading(con, printable(title + ", ".join(ci.name for ci in p.circuits) + ")"), first=True)
     names = list(dict.fromkeys(p.objectives))
     units = [c.RHPI_UNIT if OBJECTIVES[n][1] == "N*km/h" else OBJECTIVES[n][1] for n in names]
@@ -368,17 +371,18 @@ def print_result(con, res: OptimiseResult, car) -> None:
     formats = [variable_format(v) for v in p.variables]
     tbl = c.table(con, "setup", *var_heads, *heads, title=top_title())
     rows = [("baseline", 0)] + [(f"#{r + 1}", i) for r, i in enumerate(res.top(TOP))]
-    for label, i in rows:
+    got = {n: [res.history[i].objectives.get(n, math.nan) for _, i in rows] for n in names}
+    col = {n: column_format(v) for n, v in got.items()}  # one format per column
+    for k, (label, i) in enumerate(rows):
         e = res.history[i]
         lv = [c.fmt(x, f) for x, f in zip(e.levels, formats, strict=False)]
         lv = lv or ["-"] * len(p.variables)  # the baseline has no levels
-        tbl.add_row(label, *lv, *[_fmt(n, e.objectives.get(n, math.nan)) for n in names])
+        tbl.add_row(label, *lv, *[_fmt(n, got[n][k], col[n]) for n in names])
     c.print_table(con, tbl)
     for k, value, status in res.constraint_status():
         unit, f = UNITS[k.metric]
-        lo = "" if k.low is None else f"{k.low / f:g} <= "
-        hi = "" if k.high is None else f" <= {k.high / f:g}"
-        con.print(f"constraint {lo}{k.metric}{hi} [{unit}]: {value / f:.4g} -> {status}")
+        text = constraint_text(k, (unit, 1.0 / f))  # as written on the command line
+        con.print(f"constraint {text}: {value / f:.4g} -> {status}")
     for line in res.at_bounds():
         con.print(f"variable {line}")
     if res.knee is not None:

@@ -34,6 +34,40 @@ def metric_display(metric: str) -> tuple[str, float]:
     return _DISPLAY.get(unit, (unit, 1.0))
 
 
+def constraint_text(k, display: tuple[str, float] | None = None) -> str:
+    """A constraint as the user writes it on the command line, in its display unit:
+    ``"clearance>=6 [mm]"``, ``"ground_contact<=0.45"``, ``"damping=0.2:0.4"``."""
+    unit, f = display or metric_display(k.metric)
+    if k.low is not None and k.high is not None:
+        text = f"{k.metric}={k.low * f:g}:{k.high * f:g}"
+    elif k.low is not None:
+        text = f"{k.metric}>={k.low * f:g}"
+    else:
+        text = f"{k.metric}<={k.high * f:g}"
+    return text if unit in ("-", "") else f"{text} [{unit}]"
+
+
+def column_format(values) -> str:
+    """One format for a column of numbers: fixed decimals that give the largest four
+    significant digits (0.6033 and 0.5940, not 0.6033 and 0.594)."""
+    finite = [abs(float(x)) for x in values if x is not None and math.isfinite(float(x))]
+    big = max(finite, default=0.0)
+    if big == 0.0:
+        return ".4f"
+    return f".{max(0, 3 - math.floor(math.log10(big)))}f"
+
+
+def evaluations_text(res: OptimiseResult) -> str:
+    """The one count of a run: every setup evaluated, the baseline included."""
+    return f"{len(res.history)} setups evaluated, the baseline included"
+
+
+def optimiser_text(message: str) -> str:
+    """The optimiser's messages joined without a stray full stop (".;")."""
+    parts = [m.strip().rstrip(".") for m in str(message).split(";")]
+    return "; ".join(m for m in parts if m)
+
+
 def _objective_unit(name: str) -> tuple[str, float]:
     unit = OBJECTIVES[name][1]
     return ("kN·km/h", 1e-3) if unit == "N*km/h" else (unit, 1.0)
@@ -59,13 +93,14 @@ def _best_tables(res: OptimiseResult) -> str:
     var_rows = []
     for j, v in enumerate(p.variables):
         note = next((b.split(" at ")[1] for b in bounds if b.startswith(f"{v.key} at ")), "")
+        vf = column_format([x.levels[j] for x in (best, knee) if x is not None and x.levels])
         var_rows.append(
             (
                 e(v.key),
                 e(v.unit or "factor"),
                 f"{v.low:g} – {v.high:g}" + (" (whole)" if v.integer else ""),
-                _fmt(best.levels[j]) if best else "–",
-                _fmt(knee.levels[j]) if knee else "–",
+                _fmt(best.levels[j], vf) if best else "–",
+                _fmt(knee.levels[j], vf) if knee else "–",
                 e(note),
             )
         )
@@ -77,14 +112,16 @@ def _best_tables(res: OptimiseResult) -> str:
         base = res.baseline.objectives.get(name, math.nan)
         val = best.objectives.get(name, math.nan) if best else math.nan
         change = 100 * (val - base) / abs(base) if base and math.isfinite(base) else math.nan
+        kv = knee.objectives.get(name, math.nan) if knee else math.nan
+        of = column_format([base * f, val * f, kv * f])  # one format for the row's values
         obj_rows.append(
             (
                 e(name),
                 e(unit),
                 "lower" if OBJECTIVES[name][2] > 0 else "higher",
-                _fmt(base * f),
-                _fmt(val * f),
-                _fmt(knee.objectives.get(name, math.nan) * f) if knee else "–",
+                _fmt(base * f, of),
+                _fmt(val * f, of),
+                _fmt(kv * f, of) if knee else "–",
                 num(change, "+.2f"),
             )
         )
@@ -98,15 +135,13 @@ def _constraints(res: OptimiseResult) -> str:
         return "<p>No constraints: only the variables' ranges bound the search.</p>"
     rows = []
     for k, value, status in res.constraint_status():
-        unit, f = metric_display(k.metric)
-        lo = "" if k.low is None else f"{k.low * f:g} ≤ "
-        hi = "" if k.high is None else f" ≤ {k.high * f:g}"
+        _, f = metric_display(k.metric)
         cls = "err" if status == "violated" else ""
         rows.append(
             (
                 e(k.metric),
                 e(METRICS[k.metric][0]),
-                e(f"{lo}{k.metric}{hi} [{unit}]"),
+                e(constraint_text(k)),
                 _fmt(value * f),
                 f'<span class="{cls}">{e(status)}</span>',
             )
@@ -119,11 +154,18 @@ def _top(res: OptimiseResult) -> str:
     names = list(dict.fromkeys(p.objectives))
     head = ["Setup", *(e(f"{v.key} [{v.unit or 'factor'}]") for v in p.variables)]
     head += [e(f"{n} [{_objective_unit(n)[0]}]") for n in names]
+    shown = [("baseline", 0)] + [(f"#{r + 1}", i) for r, i in enumerate(res.top(TOP))]
+    evs = [res.history[i] for _, i in shown]
+    lv_fmt = [
+        column_format([ev.levels[j] for ev in evs if ev.levels]) for j in range(len(p.variables))
+    ]
+    ob = {n: [ev.objectives.get(n, math.nan) * _objective_unit(n)[1] for ev in evs] for n in names}
+    ob_fmt = {n: column_format(v) for n, v in ob.items()}
     rows = []
-    for label, i in [("baseline", 0)] + [(f"#{r + 1}", i) for r, i in enumerate(res.top(TOP))]:
-        ev = res.history[i]
-        levels = [_fmt(x) for x in ev.levels] or ["–"] * len(p.variables)
-        objs = [_fmt(ev.objectives.get(n, math.nan) * _objective_unit(n)[1]) for n in names]
+    for k, ((label, _), ev) in enumerate(zip(shown, evs, strict=True)):
+        levels = [_fmt(x, f) for x, f in zip(ev.levels, lv_fmt, strict=False)]
+        levels = levels or ["–"] * len(p.variables)
+        objs = [_fmt(ob[n][k], ob_fmt[n]) for n in names]
         rows.append((label, *levels, *objs))
     return table(head, rows)
 
@@ -133,13 +175,13 @@ def _verdict(res: OptimiseResult) -> str:
         res.require_feasible()
     except StudyError as err:
         return f'<div class="warn">{e(err)}</div>'
-    n_feasible = sum(res.feasible(ev) for ev in res.history[1:])
+    n_feasible = sum(res.feasible(ev) for ev in res.history)
     failed = sum(not ev.ok for ev in res.history)
     more = f"; {failed} could not be analysed" if failed else ""
     knee = f" The Pareto front has {len(res.pareto)} setups." if res.knee is not None else ""
     return (
-        f"<p>{n_feasible} of {len(res.history) - 1} evaluated setups meet every constraint"
-        f"{more}.{knee}</p>"
+        f"<p>{n_feasible} of the {len(res.history)} setups evaluated (the baseline included) "
+        f"meet every constraint{more}.{knee}</p>"
     )
 
 
@@ -160,8 +202,8 @@ def render_html(res: OptimiseResult, car, pngs: dict[str, bytes], *, generated=N
         ("Circuits (weight)", circuits),
         *_model(p),
         ("Objectives", e(", ".join(p.objectives))),
-        ("Evaluations", f"{len(res.history)} setups, {res.generations} generations"),
-        ("Optimiser", e(res.message)),
+        ("Evaluations", f"{evaluations_text(res)}, {res.generations} generations"),
+        ("Optimiser", e(optimiser_text(res.message))),
         ("Generated", e(date)),
     ]
     body = f"""<h2 id="best">Best setup</h2>
