@@ -407,13 +407,39 @@ def _rig_runs(args, con, od, car, speed, kinds, road, weighting, options, caught
     for kind, r in results.items():
         if r is None:
             continue
-        write_csv(od.path(f"{kind}_time_history.csv"), *history_rows(r))
+        write_csv(od.path(f"{kind}_time_history.csv"), *clear_names(*history_rows(r)))
         if not args.no_figures:
             from aeroride.plots.rig import time_histories
 
             _figure(od, f"{kind}_time_history.png", time_histories(r))
     if rt.sweep is not None:
         _sweep_outputs(rt.sweep, car, speed, od, args.no_figures)
+
+
+# Columns of a run's time history added at its end under the names analyze uses (the columns
+# before them keep their names and meanings): (new name, the column it repeats)
+CLEAR_NAMES = tuple(
+    pair
+    for ax in ("front", "rear")
+    for pair in (
+        (f"ride_height_above_post_{ax}_mm", f"clearance_{ax}_mm"),
+        (f"height_above_mean_plane_{ax}_mm", f"ride_height_{ax}_mm"),
+    )
+)
+
+
+def clear_names(header: list[str], rows: list[list[str]]) -> tuple[list[str], list[list[str]]]:
+    """A time history with :data:`CLEAR_NAMES` appended: ``ride_height_above_post_*`` (the ride
+    height above the road under the wheel, as ``analyze`` and ``static`` mean it; the older
+    column calls it ``clearance_*``) and ``height_above_mean_plane_*`` (what the older
+    ``ride_height_*`` column holds: the height above the mean plane of the road)."""
+    where = [header.index(old) for _, old in CLEAR_NAMES if old in header]
+    if len(where) != len(CLEAR_NAMES):
+        return header, rows
+    return (
+        [*header, *(new for new, _ in CLEAR_NAMES)],
+        [[*row, *(row[i] for i in where)] for row in rows],
+    )
 
 
 def _sweep_outputs(r, car, speed, od: OutputDir, no_figures: bool) -> None:
