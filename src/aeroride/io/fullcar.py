@@ -22,12 +22,13 @@ then the :class:`FullCar`. Every problem is a :class:`CarFileError` naming the f
 from __future__ import annotations
 
 import copy
+import difflib
 from pathlib import Path
 
 from aeroride.core.car import Car
 from aeroride.core.fullcar.car import CORNER_KEYS, FullCar, with_corner
 from aeroride.io.carfile import car_from_dict, read_car_document
-from aeroride.io.units import CarFileError, describe, number, quantity
+from aeroride.io.units import CarFileError, describe, number, quantity, shown
 from aeroride.text import printable
 
 __all__ = [
@@ -41,6 +42,15 @@ __all__ = [
 ]
 
 _AXLE_KEYS = ("track_width", "anti_roll_bar", "roll_damper")
+FULL_CAR_KEYS: dict[str, tuple[str, ...]] = {
+    # table: the full car's keys in it, beside the half car's (docs/full-car.md)
+    "chassis": ("roll_inertia", "cross_weight"),
+    "front": _AXLE_KEYS,
+    "rear": _AXLE_KEYS,
+    "aero": ("roll_moment_derivative",),
+}
+"""The full car's keys per table; the corner tables ([front_left], ...) are its own too."""
+REQUIRED_FULL_KEYS = ("chassis.roll_inertia", "front.track_width", "rear.track_width")
 _CORNER_KEYS = {
     "spring_rate": "stiffness",
     "damper_rate": "damping",
@@ -74,7 +84,9 @@ def _pop(doc: dict, table: str, key: str):
 def _positive(value, dimension: str, file: str, key: str, *, zero_ok: bool = False) -> float:
     x = quantity(value, dimension, file, key)
     if not (x >= 0 if zero_ok else x > 0):
-        raise CarFileError(file, key, f"must be {'zero or ' if zero_ok else ''}positive")
+        raise CarFileError(
+            file, key, f"must be {'zero or ' if zero_ok else ''}positive, got {shown(value)}"
+        )
     return x
 
 
@@ -202,19 +214,66 @@ def full_car_from_dict(doc: dict, file: str | Path = "<dict>") -> FullCar:
     if not isinstance(doc, dict):
         raise CarFileError(file, None, f"expected a table of car-file keys, got {describe(doc)}")
     doc = copy.deepcopy(doc)
+    half = not is_full_car_document(doc)
     keys = _full_keys(doc, file)
-    return _assemble(car_from_dict(doc, file), keys, file)
+    _refuse_near_misses(doc, file)
+    if half:  # before the half car's own errors: the file is not the kind the command needs
+        raise CarFileError(
+            file,
+            REQUIRED_FULL_KEYS[0],
+            "missing: this is a half-car file (none of the full car's keys; a full-car command "
+            f"needs {', '.join(REQUIRED_FULL_KEYS[:-1])} and {REQUIRED_FULL_KEYS[-1]}, "
+            "docs/full-car.md); the half-car commands (analyze, report, ...) take it as it is",
+        )
+    try:
+        car = car_from_dict(doc, file)
+    except CarFileError as err:
+        raise _with_full_keys(err) from None
+    return _assemble(car, keys, file)
+
+
+def _refuse_near_misses(doc: dict, file: str) -> None:
+    """A key left in a table after the full car's were taken out that is close to one of them
+    (``front.anti_rol_bar``): "did you mean", as the half car's loader says for its keys."""
+    for table, names in FULL_CAR_KEYS.items():
+        t = doc.get(table)
+        if not isinstance(t, dict):
+            continue
+        for name in t:
+            close = difflib.get_close_matches(str(name), names, n=1, cutoff=0.8)
+            if close:
+                raise CarFileError(
+                    file, f"{table}.{name}", f"unknown key; did you mean '{close[0]}'?"
+                )
+    for name in doc:
+        close = difflib.get_close_matches(str(name), CORNER_KEYS, n=1, cutoff=0.8)
+        if close and name not in CORNER_KEYS:
+            raise CarFileError(file, str(name), f"unknown table; did you mean [{close[0]}]?")
+
+
+def _with_full_keys(err: CarFileError) -> CarFileError:
+    """The half car's "unknown key; expected one of: ..." with the full car's keys of that
+    table added: a full-car file's whole key set."""
+    table = err.key.partition(".")[0] if "." in err.key else ""
+    marker = "expected one of: "
+    extra = FULL_CAR_KEYS.get(table, ()) if table else CORNER_KEYS
+    if not err.message.startswith("unknown ") or marker not in err.message or not extra:
+        return err
+    return CarFileError(err.file, err.key, err.message + ", " + ", ".join(extra))
 
 
 def _assemble(car: Car, keys: dict, file: str) -> FullCar:
     """The full car of a half car and the full-car keys (:func:`_full_keys`), validated."""
-    for name, what in (
-        ("roll_inertia", "chassis.roll_inertia"),
-        ("track_front", "front.track_width"),
-        ("track_rear", "rear.track_width"),
-    ):
-        if keys[name] is None:
-            raise CarFileError(file, what, "missing required key for the full car")
+    missing = [
+        what
+        for name, what in zip(
+            ("roll_inertia", "track_front", "track_rear"), REQUIRED_FULL_KEYS, strict=True
+        )
+        if keys[name] is None
+    ]
+    if missing:
+        more = f" (also {', '.join(missing[1:])})" if len(missing) > 1 else ""
+        raise CarFileError(file, missing[0], f"missing required key for the full car{more}")
     full = FullCar(
         car=car,
         roll_inertia=keys["roll_inertia"],
