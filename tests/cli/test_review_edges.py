@@ -355,3 +355,62 @@ def test_optimise_page_helpers_echo_and_format_one_way():
     spec = column_format([0.6033, 0.594])
     assert [format(x, spec) for x in (0.6033, 0.594)] == ["0.6033", "0.5940"]
     assert optimiser_text("a: done.; b: done.") == "a: done; b: done"
+
+
+# --------------------------------------------------------------------------------------------
+# rig --compare-linear's columns
+
+
+def test_compare_linear_footnote_says_what_small_is(tmp_path, monkeypatch):
+    """The 'small F/R' columns are explained under the table with the scale that made them,
+    and --help gives --small-scale's default (a stand-in comparison: the rig runs are
+    tests/rig's)."""
+    from types import SimpleNamespace
+
+    import aeroride.core.rig as core_rig
+    from aeroride.cli.main import build_parser
+    from aeroride.cli.rig import COMPARE_TABLE
+
+    def fake(car, speeds, road, scale=1.0, **kw):
+        n = len(speeds)
+        cols = [(name, np.ones(n)) for _, name, *_ in COMPARE_TABLE if name != "se3"]
+        return SimpleNamespace(
+            runs=[], sampling_error=np.zeros((n, 2)), columns=lambda small=None: cols
+        )
+
+    monkeypatch.setattr(core_rig, "compare_linear", fake)
+    rc, out, err = run_main(["rig", "--compare-linear", "--speeds", "100,200", "--no-figures",
+                             "--small-scale", "0.02", "--out", str(tmp_path / "r")])  # fmt: skip
+    assert rc == 0, err
+    assert "small F/R: the ratio rig/linear of the same runs on the road scaled by 0.02" in out
+    sub = build_parser(["rig"])._subparsers._group_actions[0].choices["rig"]
+    assert "default 0.01" in " ".join(sub.format_help().split())
+
+
+# --------------------------------------------------------------------------------------------
+# study --compare names
+
+
+def test_compared_copies_of_one_car_are_named_by_their_files(tmp_path):
+    import aeroride as ar
+    from aeroride.cli.study import short_compare_names
+    from aeroride.io import carfile
+    from aeroride.io.study_plan import plan_study
+
+    text = Path(carfile.__file__).parent.parent.joinpath("data", "f3.toml").read_text()
+    files = []
+    for name, edit in (("rh35.toml", ('"25 mm"', '"35 mm"')), ("other.toml", None)):
+        body = (
+            text.replace(*edit, 1)
+            if edit
+            else text.replace('name = "F3 example', 'name = "Another F3', 1)
+        )
+        (tmp_path / name).write_text(body, encoding="utf-8")
+        files.append(str(tmp_path / name))
+    car = ar.load_car()
+    plan = plan_study(car, compare=files[:1])
+    short = short_compare_names(plan, files[:1])
+    assert short.names == ["baseline", "rh35.toml"]
+    assert [s.name for s, _ in short.setups] == short.names
+    mixed = plan_study(car, compare=files)  # the cars are named apart: their names stay
+    assert short_compare_names(mixed, files).names == mixed.names

@@ -86,7 +86,13 @@ NUMBER_OPTIONS = (
         'sweep length [s; "90 s"], default 60',
     ),
     ("--dt", 1.0, MILLISECONDS, 'integration time step [ms; "0.5 ms"], default 1'),
-    ("--small-scale", 0.01, float, "--compare-linear also on the road scaled by this (0: no)"),
+    (
+        "--small-scale",
+        0.01,
+        float,
+        "--compare-linear also on the road scaled by this factor, its 'small F/R' columns: "
+        "the ratio rig/linear there (default 0.01; 0: no)",
+    ),
 )
 # (title, column of LinearComparison.columns, format, factor) of the printed comparison
 COMPARE_TABLE = (
@@ -251,9 +257,15 @@ def _compare(args, car, con, od: OutputDir, road, options) -> None:
     for k in range(speeds.size):
         t.add_row(*(c.fmt(cols[name][k] * scale, f) for _, name, f, scale in table))
     c.print_table(con, t)
+    smalls = (
+        f"; small F/R: the ratio rig/linear of the same runs on the road scaled by "
+        f"{args.small_scale:g} (--small-scale), where the car stays near its linear range"
+        if small is not None
+        else ""
+    )
     con.print(
-        "3 s.e.: three standard errors of an RMS from a Gaussian record of this length "
-        "(docs/rig.md); off: time with the tyre off the ground"
+        "ratio: rig RMS / linear RMS; 3 s.e.: three standard errors of an RMS from a Gaussian "
+        f"record of this length (docs/rig.md); off: time with the tyre off the ground{smalls}"
     )
     c.print_warnings(con, _compare_notes(cmp.runs))
     csv = cmp.columns(small)

@@ -170,6 +170,7 @@ def run(args) -> int:
             seed=args.seed,
             compare=args.compare,
         )
+        plan = short_compare_names(plan, args.compare)
         if args.compare and args.clearance is not None:  # every compared car file
             cars = [(s, with_clearance(x, args)) for s, x in plan.setups]
             plan = dataclasses.replace(plan, setups=cars)
@@ -215,6 +216,28 @@ def _run(args, plan, circuits, road, band, speeds) -> StudyResult:
     finally:
         if bar is not None:
             bar.stop()
+
+
+def short_compare_names(plan, files):
+    """A comparison of car files that share the baseline's ``name`` (copies of one car) names
+    each by its file alone ("rh35.toml"; "baseline" for the CAR argument), not by the car's
+    name and the file: the tables stay readable. Cars named apart keep their names."""
+    if plan.kind != "compare" or not files:
+        return plan
+    cars = [car for _, car in plan.setups]
+    if any(car.name != cars[0].name for car in cars):
+        return plan
+    shown = [Path(p).name for p in files]
+    if len(set(shown)) < len(shown):  # the same file name in two folders: the paths as given
+        shown = [str(p) for p in files]
+    names = ["baseline", *shown]
+    if len(set(names)) < len(names):
+        return plan
+    setups = [
+        (dataclasses.replace(setup, name=n), car)
+        for (setup, car), n in zip(plan.setups, names, strict=True)
+    ]
+    return dataclasses.replace(plan, setups=setups, names=names)
 
 
 def print_car_warnings(con, notes: list[tuple[str, tuple[str, ...]]]) -> None:
