@@ -414,3 +414,19 @@ def test_compared_copies_of_one_car_are_named_by_their_files(tmp_path):
     assert [s.name for s, _ in short.setups] == short.names
     mixed = plan_study(car, compare=files)  # the cars are named apart: their names stay
     assert short_compare_names(mixed, files).names == mixed.names
+
+
+def test_a_measured_road_says_rhpi_t_uses_the_circuits_own_roads():
+    from types import SimpleNamespace
+
+    from aeroride.cli.analyze import own_roads_note
+
+    road = SimpleNamespace(name="ISO 8608 class D")
+    circuits = [SimpleNamespace(name="circuit 1", road=road)]
+    args = SimpleNamespace(road_profile="prof.csv", circuit_roads="own")
+    note = own_roads_note(args, circuits)
+    assert "circuit 1: ISO 8608 class D" in note and "prof.csv" in note
+    assert "--circuit-roads common" in note
+    assert own_roads_note(SimpleNamespace(road_profile=None, circuit_roads="own"), circuits) is None
+    common = SimpleNamespace(road_profile="prof.csv", circuit_roads="common")
+    assert own_roads_note(common, circuits) is None

@@ -235,6 +235,9 @@ def run(args) -> int:
         "RHPI: the seed's integral of the RMS over the window, on the common road; RHPI_t: the "
         "RMS weighted by the time spent at each speed, on the circuit's road (docs/circuits.md)"
     )
+    own = own_roads_note(args, res.rhpi.circuits)
+    if own:
+        con.print(own)
     con.print()
     if res.rhpi.circuits:
         c.print_table(con, stability_table(con, res))
@@ -275,6 +278,24 @@ def run(args) -> int:
         path = c.write_output("JSON", args.json, write_json, analysis_dict(res))
         con.print(f"Wrote {path}")
     return 0
+
+
+def own_roads_note(args, circuits) -> str | None:
+    """With a measured --road-profile, a line saying that RHPI_t still uses each circuit's own
+    road (the default --circuit-roads own), and how to use the profile for it."""
+    if not getattr(args, "road_profile", None) or getattr(args, "circuit_roads", "own") != "own":
+        return None
+    roads = [
+        f"{printable(ci.name)}: {printable(getattr(ci.road, 'name', 'the common road'))}"
+        for ci in circuits
+        if ci.road is not None
+    ]
+    if not roads:
+        return None
+    return (
+        f"RHPI_t uses each circuit's own road ({'; '.join(roads)}), not the profile "
+        f"{printable(args.road_profile)}; --circuit-roads common uses the profile for it too"
+    )
 
 
 def print_header(con, car, road_text: str, res, band) -> None:
