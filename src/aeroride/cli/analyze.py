@@ -240,14 +240,7 @@ def run(args) -> int:
         con.print(own)
     con.print()
     if res.rhpi.circuits:
-        c.print_table(con, stability_table(con, res))
-        con.print(
-            "S: the time-weighted body (heave, pitch) damping ratio over 0.3, less a penalty when "
-            "the onset of instability is within 20 % of the circuit's top speed "
-            "(docs/optimisation.md); margin: onset over the top speed, or 'none up to' the last "
-            "analysed speed off the ground (the quasi-static ground contact ends the search)"
-        )
-        con.print()
+        print_stability(con, res)
     c.print_table(con, summary_table(con, res))
     con.print(
         "RMS/load: contact-load RMS over the mean contact load; lift-off, bump stop: "
@@ -278,6 +271,18 @@ def run(args) -> int:
         path = c.write_output("JSON", args.json, write_json, analysis_dict(res))
         con.print(f"Wrote {path}")
     return 0
+
+
+def print_stability(con, res) -> None:
+    """The aero-stability table and its footnote."""
+    c.print_table(con, stability_table(con, res))
+    con.print(
+        "S: the time-weighted body (heave, pitch) damping ratio over 0.3, less a penalty when "
+        "the onset of instability is within 20 % of the circuit's top speed "
+        "(docs/optimisation.md); margin: onset over the top speed, or 'none up to' the last "
+        "analysed speed off the ground (the quasi-static ground contact ends the search)"
+    )
+    con.print()
 
 
 def own_roads_note(args, circuits) -> str | None:

@@ -373,11 +373,11 @@ def print_result(con, res: OptimiseResult, car) -> None:
     rows = [("baseline", 0)] + [(f"#{r + 1}", i) for r, i in enumerate(res.top(TOP))]
     got = {n: [res.history[i].objectives.get(n, math.nan) for _, i in rows] for n in names}
     col = {n: column_format(v) for n, v in got.items()}  # one format per column
-    for k, (label, i) in enumerate(rows):
+    for row, (label, i) in enumerate(rows):
         e = res.history[i]
         lv = [c.fmt(x, f) for x, f in zip(e.levels, formats, strict=False)]
         lv = lv or ["-"] * len(p.variables)  # the baseline has no levels
-        tbl.add_row(label, *lv, *[_fmt(n, got[n][k], col[n]) for n in names])
+        tbl.add_row(label, *lv, *[_fmt(n, got[n][row], col[n]) for n in names])
     c.print_table(con, tbl)
     for k, value, status in res.constraint_status():
         unit, f = UNITS[k.metric]

@@ -132,6 +132,18 @@ class _Formatter(argparse.HelpFormatter):
         return super()._format_args(action, default_metavar)
 
 
+def _add_sweep_range(p) -> None:
+    """``--sweep-range LO HI`` as ``--band`` (one "LO:HI" word, its older form, too)."""
+    p.add_argument(
+        "--sweep-range",
+        nargs="+",
+        default=["0.5", "30"],
+        metavar="LO HI",
+        help='band of the sine sweep [Hz, or with a unit: "30 Hz"], written as --band (default '
+        '0.5 30; the older "LO:HI" in one word works too)',
+    )
+
+
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "rig", help=HELP, description=HELP + " (seed section 1.1).", formatter_class=_Formatter
@@ -176,14 +188,7 @@ def add_parser(subparsers) -> None:
         help="frequency band [Hz] of --compare-linear: the road realisation and the linear RMS "
         f"(default {DEFAULT_BAND[0]:g} {DEFAULT_BAND[1]:g}, as analyze)",
     )
-    p.add_argument(
-        "--sweep-range",
-        nargs="+",
-        default=["0.5", "30"],
-        metavar="LO HI",
-        help='band of the sine sweep [Hz, or with a unit: "30 Hz"], written as --band (default '
-        '0.5 30; the older "LO:HI" in one word works too)',
-    )
+    _add_sweep_range(p)
     for flag, text in FLAGS:
         p.add_argument(flag, action="store_true", help=text)
     p.add_argument(

@@ -297,10 +297,11 @@ def stability_index(
     v_top = circuit_span(circuit)[1]
     onset = onset_speed(md)
     last = float(md.speed[-1])
-    cut = v_physical is not None and np.isfinite(v_physical) and v_physical < last
-    if cut and onset is not None and onset > v_physical:
+    ground = last if v_physical is None or not np.isfinite(v_physical) else float(v_physical)
+    cut = ground < last
+    if cut and onset is not None and onset > ground:
         onset = None  # on the ground: not an instability of the car on its springs
-    reach = (min(last, float(v_physical)) if cut else last) if onset is None else onset
+    reach = (ground if cut else last) if onset is None else onset
     margin = (reach - v_top) / v_top if v_top > 0 else np.inf
     zw = float(w @ z)
     penalty = 0.0 if onset is None else max(0.0, 1.0 - margin / MARGIN_REF)

@@ -545,7 +545,6 @@ def stability(md, circuits=(), ax=None, v_physical=None) -> Figure:
         ZETA_REF,
         body_damping,
         circuit_span,
-        onset_speed,
     )
 
     circuits = tuple(circuits)
@@ -573,21 +572,7 @@ def stability(md, circuits=(), ax=None, v_physical=None) -> Figure:
     a.axhline(ZETA_REF, color=GREY, ls="--", lw=1.0, label=f"reference ζ = {ZETA_REF:g}")
     a.axhline(0.0, color="k", lw=0.8)
     _mark_unstable(a, v, md.unstable)
-    onset = onset_speed(md)
-    ground = None if v_physical is None or to_kph(v_physical) >= v[-1] else to_kph(v_physical)
-    if onset is not None and ground is not None and to_kph(onset) > ground:
-        onset = None  # on the ground: not an instability of the car on its springs
-    if onset is not None:
-        _mark_speed(a, to_kph(onset), UNSTABLE, f"onset of instability {to_kph(onset):.0f} km/h")
-    if ground is not None:
-        a.axvspan(ground, v[-1], color="#8c6d46", alpha=0.13, lw=0, label="on the ground")
-    where = (
-        f"unstable from {to_kph(onset):.0f} km/h"
-        if onset is not None
-        else f"stable up to the ground contact at {ground:.0f} km/h"
-        if ground is not None
-        else f"stable at every analysed speed to {v[-1]:.0f} km/h"
-    )
+    where = _onset_and_ground(a, md, v, v_physical)
     a.set(ylabel="Damping ratio ζ [-]", title=f"Body-mode damping vs speed ({where})")
     reach = max([v[-1], *(to_kph(circuit_span(c)[1]) * (1 + MARGIN_REF) for c in circuits)])
     if reach > v[-1] + 1e-9:  # the margin reaches beyond the analysed speeds
@@ -600,6 +585,23 @@ def stability(md, circuits=(), ax=None, v_physical=None) -> Figure:
         return fig
     _stability_strip(strip, md, circuits, v_physical)
     return fig
+
+
+def _onset_and_ground(a, md, v, v_physical) -> str:
+    """Mark the onset of instability and the speeds on the ground; the title's words."""
+    from aeroride.core.stability import onset_speed
+
+    onset = onset_speed(md)
+    ground = None if v_physical is None or to_kph(v_physical) >= v[-1] else to_kph(v_physical)
+    if onset is not None and ground is not None and to_kph(onset) > ground:
+        onset = None  # on the ground: not an instability of the car on its springs
+    if onset is not None:
+        _mark_speed(a, to_kph(onset), UNSTABLE, f"onset of instability {to_kph(onset):.0f} km/h")
+        return f"unstable from {to_kph(onset):.0f} km/h"
+    if ground is not None:
+        a.axvspan(ground, v[-1], color="#8c6d46", alpha=0.13, lw=0, label="on the ground")
+        return f"stable up to the ground contact at {ground:.0f} km/h"
+    return f"stable at every analysed speed to {v[-1]:.0f} km/h"
 
 
 def _stability_strip(strip, md, circuits, v_physical=None) -> None:
