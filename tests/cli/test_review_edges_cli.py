@@ -83,7 +83,7 @@ def test_a_command_needing_matplotlib_says_the_pip_line_before_its_work(without,
 def test_optimise_no_figures_runs_without_matplotlib(without, tmp_path):
     rc, out, err = run_main(
         ["optimise", "--circuit", "1", "--range", "rear.bump_stop_gap=3 mm:10 mm",
-         "--generations", "1", "--popsize", "2", "--speeds", "40:240:20", "--no-figures",
+         "--generations", "1", "--popsize", "2", "--speeds", "40:240:40", "--no-figures",
          "--constraint", "clearance>=1", "--constraint", "ground_contact<=0.99",
          "--out", str(tmp_path / "o")]
     )  # fmt: skip
