@@ -43,8 +43,10 @@ from aeroride.cli._options import (  # re-exported: every command takes them fro
     parse_one_speed,
     parse_speeds,
     parse_velocity,
+    require_extra,
     road_from_args,
     speeds_from_args,
+    top_speed_note,
 )
 from aeroride.core.conventions import to_kph
 from aeroride.errors import CircuitError
@@ -85,10 +87,13 @@ __all__ = [
     "parse_speeds",
     "parse_velocity",
     "progress_bar",
+    "require_extra",
     "road_from_args",
     "speeds_from_args",
     "table",
+    "top_speed_note",
     "write_output",
+    "wrote_line",
 ]
 
 # Table rules in plain ASCII for pipes and files (rich's box.SIMPLE drawn with "-").
@@ -427,3 +432,16 @@ def progress_bar(n_total: int, what: str):
     )
     task = bar.add_task(what, total=n_total)
     return bar, lambda done, total: bar.update(task, completed=done)
+
+
+WROTE_NAMES = 6  # files a "Wrote ..." line names before it counts the rest
+
+
+def wrote_line(names: Iterable[str], out) -> str:
+    """The one "Wrote ..." line of a command that writes a folder: ``"Wrote a.json, b.csv to
+    DIR"``, the first :data:`WROTE_NAMES` names and a count of the rest for a long list."""
+    names = [printable(str(n)) for n in names]
+    shown = ", ".join(names[:WROTE_NAMES])
+    if len(names) > WROTE_NAMES:
+        shown += f" and {len(names) - WROTE_NAMES} more files"
+    return f"Wrote {shown} to {printable(str(out))}"

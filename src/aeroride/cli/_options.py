@@ -269,7 +269,7 @@ MAX_BAND_HZ = 200.0  # [Hz] ten times the wheel-hop modes; the grid grows with H
 SPEEDS_HELP = (
     'speeds "START:STOP:STEP" (STOP included), "START:STOP" (step 5) or "0,100,200", in km/h '
     'unless a unit follows ("0:60:2 m/s"); default every 5 km/h from 0 to the fastest circuit\'s '
-    "top speed (to 230 km/h, the seed's range, for a command without circuits)"
+    "top speed, at least 230 km/h (the seed's four circuits, 0-245 km/h, when none is named)"
 )
 
 
@@ -318,6 +318,13 @@ def add_band_argument(parser) -> None:
     )
 
 
+OUT_RULE = (
+    "report, rig, optimise and correlate always write, to ./aeroride-COMMAND by default; study, "
+    "lap and static write only what --out, --json or --csv name"
+)
+"""The ``--out`` rule of the writing commands, said in each one's ``--help``."""
+
+
 def add_out_argument(parser, default: str, what: str = "output") -> None:
     """``--out/-o DIR`` with a default directory, as ``report`` and ``rig`` take it."""
     parser.add_argument(
@@ -326,7 +333,7 @@ def add_out_argument(parser, default: str, what: str = "output") -> None:
         metavar="DIR",
         default=default,
         type=output_dir,
-        help=f"{what} directory (default: ./{default})",
+        help=f"{what} directory (default: ./{default}; {OUT_RULE})",
     )
 
 
@@ -422,13 +429,32 @@ def check_band(
     return float(lo), float(hi)
 
 
-def parse_band(text: str, option: str, *, min_lo: float = 0.0) -> tuple[float, float]:
-    """A band written "LO:HI" in Hz (as ``rig --sweep-range``), checked by :func:`check_band`."""
+def parse_band(text, option: str, *, min_lo: float = 0.0) -> tuple[float, float]:
+    """A band in Hz written as ``--band`` takes it, two values ``LO HI`` (a sequence of two
+    strings, each a bare number in Hz or with a unit), or as one ``"LO:HI"`` (the older form of
+    ``rig --sweep-range``, kept), checked by :func:`check_band`."""
+    parts = [text] if isinstance(text, str) else list(text)
+    if len(parts) == 1:
+        parts = parts[0].split(":")
     try:
-        lo, hi = (float(x) for x in text.split(":"))
+        if len(parts) != 2:
+            raise ValueError
+        lo, hi = (_band_value(x, option) for x in parts)
     except ValueError:
-        raise CliError(f'{option}: expected "LO:HI" in Hz, got "{printable(text)}"') from None
+        got = printable(" ".join([text] if isinstance(text, str) else text))
+        raise CliError(
+            f'{option}: expected LO HI (or "LO:HI") in Hz, e.g. 0.5 30, got "{got}"'
+        ) from None
     return check_band(lo, hi, option, min_lo=min_lo)
+
+
+def _band_value(text: str, option: str) -> float:
+    """One end of a band [Hz]: a bare number, or a frequency with its unit."""
+    text = text.strip()
+    try:
+        return float(text)
+    except ValueError:
+        return number_in(option, "Hz", "a frequency", "30 Hz", judge=False)(text)
 
 
 def band_from_args(args) -> tuple[float, float]:
@@ -502,3 +528,94 @@ def fmt_rhpi(value_n_kph, spec: str = ".2f") -> str:
     if value_n_kph is None or not math.isfinite(float(value_n_kph)):
         return "-"
     return format(float(value_n_kph) / 1e3, spec)
+
+
+# --------------------------------------------------------------------------------------------
+# Optional packages
+
+OPTIONAL_EXTRAS: dict[str, tuple[str, str]] = {
+    # top-level module: (what it is, the extra of pyproject.toml that brings it)
+    "matplotlib": ("matplotlib", "plot"),
+    "pandas": ("pandas", "frame"),
+    "bokeh": ("Bokeh", "explore"),
+    "control": ("python-control", "control"),
+    "dask": ("dask.distributed", "dask"),
+    "distributed": ("dask.distributed", "dask"),
+    "asammdf": ("asammdf", "logs"),
+    "numba": ("numba", "fast"),
+}
+"""The optional packages: a command that needs a missing one says which ``pip install``."""
+
+
+def extra_message(module: str, command: str | None, hint: str = "") -> str | None:
+    """The one-line message for a missing optional ``module`` (None: not an optional one).
+
+    Parameters
+    ----------
+    module : str
+        The module that could not be imported (``matplotlib.figure`` counts as
+        ``matplotlib``).
+    command : str or None
+        The subcommand that needs it, named in the message.
+    hint : str
+        Said after the ``pip install`` line (``"or --no-figures"``).
+    """
+    top = module.partition(".")[0]
+    if top not in OPTIONAL_EXTRAS:
+        return None
+    package, extra = OPTIONAL_EXTRAS[top]
+    who = f"aeroride {command}" if command else "aeroride"
+    more = f" ({hint})" if hint else ""
+    return f"{who} needs {package}: pip install 'aeroride[{extra}]'{more}"
+
+
+def require_extra(module: str, command: str, hint: str = "") -> None:
+    """Refuse a command before its work when an optional package it will need is missing.
+
+    Raises
+    ------
+    CliError
+        The one line of :func:`extra_message`.
+    """
+    import importlib.util
+
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        raise CliError(extra_message(module, command, hint) or f"{command} needs {module}")
+
+
+def top_speed_note(car, v_max: float, option: str) -> str | None:
+    """A one-line note when ``option`` asks for speeds above the car's own top speed.
+
+    Parameters
+    ----------
+    car : Car
+        A car whose file may have a ``[lap]`` table (power and drag: its top speed).
+    v_max : float
+        The highest speed asked for [m/s].
+    option : str
+        The option that asked (``"--speeds"``, ``"--speed"``).
+
+    Returns
+    -------
+    str or None
+        None when the car has no top speed or ``v_max`` is within it.
+    """
+    lap = (getattr(car, "meta", None) or {}).get("lap")
+    if lap is None:
+        return None
+    try:
+        cap = float(lap.speed_cap(car.aero.air_density))
+    except (AttributeError, ArithmeticError, ValueError):
+        return None
+    if not np.isfinite(cap) or v_max <= cap * (1.0 + 1e-9):
+        return None
+    return (
+        f"{option} {'go to' if option.endswith('s') else 'is'} {to_kph(v_max):.0f} km/h, "
+        f"beyond the car's own top speed of "
+        f"{to_kph(cap):.0f} km/h (its [lap] power and drag): the car never reaches the speeds "
+        "above it"
+    )

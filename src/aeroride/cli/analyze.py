@@ -201,7 +201,7 @@ def stability_table(con, res):
         title="Aero-stability index per circuit (higher is better)",
     )
     for circ in res.rhpi.circuits:
-        st = stability_index(res.modes, circ)
+        st = stability_index(res.modes, circ, v_physical=res.sweep.ground_contact_speed)
         t.add_row(
             printable(circ.name),
             c.fmt(st.index, ".2f"),
@@ -235,16 +235,12 @@ def run(args) -> int:
         "RHPI: the seed's integral of the RMS over the window, on the common road; RHPI_t: the "
         "RMS weighted by the time spent at each speed, on the circuit's road (docs/circuits.md)"
     )
+    own = own_roads_note(args, res.rhpi.circuits)
+    if own:
+        con.print(own)
     con.print()
     if res.rhpi.circuits:
-        c.print_table(con, stability_table(con, res))
-        con.print(
-            "S: the time-weighted body (heave, pitch) damping ratio over 0.3, less a penalty when "
-            "the onset of instability is within 20 % of the circuit's top speed "
-            "(docs/optimisation.md); margin: onset over the top speed, or 'none up to' the last "
-            "analysed speed"
-        )
-        con.print()
+        print_stability(con, res)
     c.print_table(con, summary_table(con, res))
     con.print(
         "RMS/load: contact-load RMS over the mean contact load; lift-off, bump stop: "
@@ -261,7 +257,8 @@ def run(args) -> int:
         + (", ".join(f"{v:.0f}" for v in unstable) + " km/h" if unstable else "none")
     )
     con.print()
-    c.print_warnings(con, res.warnings)
+    beyond = c.top_speed_note(car, float(speeds[-1]), "--speeds") if args.speeds else None
+    c.print_warnings(con, [*([beyond] if beyond else []), *res.warnings])
     if skipped:  # nothing written: a failed command leaves a previous JSON as it was
         names = ", ".join(repr(printable(circ.name)) for circ, _ in skipped)
         if len(skipped) == 1:
@@ -274,6 +271,36 @@ def run(args) -> int:
         path = c.write_output("JSON", args.json, write_json, analysis_dict(res))
         con.print(f"Wrote {path}")
     return 0
+
+
+def print_stability(con, res) -> None:
+    """The aero-stability table and its footnote."""
+    c.print_table(con, stability_table(con, res))
+    con.print(
+        "S: the time-weighted body (heave, pitch) damping ratio over 0.3, less a penalty when "
+        "the onset of instability is within 20 % of the circuit's top speed "
+        "(docs/optimisation.md); margin: onset over the top speed, or 'none up to' the last "
+        "analysed speed off the ground (the quasi-static ground contact ends the search)"
+    )
+    con.print()
+
+
+def own_roads_note(args, circuits) -> str | None:
+    """With a measured --road-profile, a line saying that RHPI_t still uses each circuit's own
+    road (the default --circuit-roads own), and how to use the profile for it."""
+    if not getattr(args, "road_profile", None) or getattr(args, "circuit_roads", "own") != "own":
+        return None
+    roads = [
+        f"{printable(ci.name)}: {printable(getattr(ci.road, 'name', 'the common road'))}"
+        for ci in circuits
+        if ci.road is not None
+    ]
+    if not roads:
+        return None
+    return (
+        f"RHPI_t uses each circuit's own road ({'; '.join(roads)}), not the profile "
+        f"{printable(args.road_profile)}; --circuit-roads common uses the profile for it too"
+    )
 
 
 def print_header(con, car, road_text: str, res, band) -> None:

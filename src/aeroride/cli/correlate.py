@@ -270,6 +270,7 @@ def print_result(con, res: CorrelationResult, used: str) -> None:
 
 
 def run(args) -> int:
+    c.require_extra("matplotlib", "correlate")  # before the fit, not after
     car = c.load_car_arg(args)
     out = Path(args.out)
     OutputDir(out, "correlate", force=args.force).check()  # fail before the fit, not after
@@ -291,5 +292,5 @@ def run(args) -> int:
     if args.json:
         c.write_output("JSON", args.json, write_json, data)
         con.print(f"Wrote {args.json}")
-    con.print(f"Wrote {out / 'correlation.png'}, correlation.csv, correlation.json, {FITTED_CAR}")
+    con.print(c.wrote_line((p.name for p in od.written), out))
     return 0

@@ -1,6 +1,7 @@
 """``aeroride optimise [CAR]``: the setup with the best index for the circuits, within limits.
 
-Variables: car-file keys with a range (``--vary KEY=LO:HI``, as ``study --range``), integer with
+Variables: car-file keys with a range (``--range KEY=LO:HI``, as ``study --range``; the old
+spelling ``--vary KEY=LO:HI`` still works), integer with
 ``--integer KEY``; constraints ``--constraint NAME>=V``, ``NAME<=V`` or ``NAME=LO:HI`` in the
 units of :data:`UNITS`; ``--objective`` (two or three give a Pareto front). The work is
 :func:`aeroride.core.optimise.optimise`'s; this module parses, calls, prints and writes
@@ -21,9 +22,12 @@ from pathlib import Path
 from aeroride import __version__
 from aeroride.cli import _common as c
 from aeroride.cli._options import (
+    add_clearance_argument,
     add_force_argument,
     add_linearisation_argument,
+    clearance_from_args,
     linearisation_from_args,
+    with_clearance,
 )
 from aeroride.core.conventions import KPH
 from aeroride.core.optimise import (
@@ -61,9 +65,12 @@ _CONSTRAINT_HELP = "NAME>=V, NAME<=V or NAME=LO:HI; names [units]: " + ", ".join
 _LIST = {"action": "append", "default": []}
 _OPTIONS = (  # (flag, argparse keywords): a table, one option a line
     ("--circuit-weight", {**_LIST, "metavar": "NAME=W", "help": "weight of a circuit (default 1)"}),
-    ("--vary", {**_LIST, "metavar": "KEY=LO:HI", "help": 'a variable and its range, as study '
-     '--range ("rear.bump_stop_gap=4 mm:8 mm", "front.spring_rate=-20%%:+20%%"); repeatable'}),
-    ("--integer", {**_LIST, "metavar": "KEY", "help": "a --vary key with whole values (clicks)"}),
+    ("--range", {**_LIST, "dest": "ranges", "metavar": "KEY=LO:HI", "help": "a variable and "
+     'its range, as study --range ("rear.bump_stop_gap=4 mm:8 mm", '
+     '"front.spring_rate=-20%%:+20%%"); repeatable'}),
+    # the old spelling (study's --vary is one setting): kept working, not listed
+    ("--vary", {"action": "append", "dest": "ranges", "help": argparse.SUPPRESS}),
+    ("--integer", {**_LIST, "metavar": "KEY", "help": "a --range key with whole values (clicks)"}),
     ("--constraint", {**_LIST, "metavar": "SPEC", "help": _CONSTRAINT_HELP}),
     ("--objective", {**_LIST, "choices": list(OBJECTIVES), "help": "objective (default rhpi); "
      "the first is optimised, two or three also give a Pareto front"}),
@@ -91,6 +98,7 @@ def add_parser(subparsers) -> None:
         p.add_argument(flag, **kw)
     c.add_analysis_arguments(p)
     add_linearisation_argument(p)
+    add_clearance_argument(p)
     p.add_argument(
         "--coherence",
         default="isotropic",
@@ -106,14 +114,14 @@ def add_parser(subparsers) -> None:
 def _variables(specs, integers) -> tuple[tuple[Variable, ...], tuple]:
     out, kinds = [], []
     for spec in specs:
-        key, text = split_key_value(spec, "--vary")
-        kind, lo, hi, unit = parse_range(key, text, "--vary")
+        key, text = split_key_value(spec, "--range")
+        kind, lo, hi, unit = parse_range(key, text, "--range")
         shown = "factor" if kind == "scale" else unit
         out.append(Variable(key, lo, hi, integer=key in integers, unit=shown))
         kinds.append((key, kind, unit))
     unknown = set(integers) - {v.key for v in out}
     if unknown:
-        raise c.CliError(f"--integer {sorted(unknown)[0]}: not a --vary key")
+        raise c.CliError(f"--integer {sorted(unknown)[0]}: not a --range key")
     return tuple(out), tuple(kinds)
 
 
@@ -225,7 +233,10 @@ def _builder(args, kinds):
     from aeroride.io.carfile import read_car_document
     from aeroride.io.fullcar import full_setup_builder, is_full_car_document
 
+    clearance_from_args(args)  # a bad length fails before the car is loaded
     if args.car is not None and is_full_car_document(read_car_document(args.car)[0]):
+        if args.clearance is not None:
+            raise c.CliError("--clearance: the full car takes the clearance of its car file")
         make = full_setup_builder(args.car, kinds)
         args.car_noted = True  # not the half-car reduction's note (a circuit loads the car)
         c.console().print(
@@ -234,7 +245,7 @@ def _builder(args, kinds):
             soft_wrap=True,
         )
         return make, make.car, True
-    car = c.load_car_arg(args)
+    car = with_clearance(c.load_car_arg(args), args)  # every setup keeps it (as a study's)
     return SetupBuilder(car, kinds), car, False
 
 
@@ -246,7 +257,9 @@ def _coherence(args):
 
 def run(args) -> int:
     con = c.console()
-    variables, kinds = _variables(args.vary, args.integer)
+    if not args.no_figures:  # before the search, not after
+        c.require_extra("matplotlib", "optimise", "or --no-figures")
+    variables, kinds = _variables(args.ranges, args.integer)
     make, car, full = _builder(args, kinds)
     circuits = c.circuits_from_args(args)
     if not full and args.coherence != "isotropic":
@@ -283,7 +296,7 @@ def run(args) -> int:
         out, res, make, figures=not args.no_figures, force=args.force, signature=sig
     )
     journal.unlink(missing_ok=True)  # everything is in optimise.json now
-    con.print(f"\nWrote {', '.join(p.name for p in written)} to {printable(out)}")
+    con.print("\n" + c.wrote_line((p.name for p in written), out))
     res.require_feasible()
     return 0
 
@@ -318,8 +331,9 @@ def _search(args, problem: Problem, journal: Path, history, signature) -> Optimi
             bar.stop()
 
 
-def _fmt(name: str, value: float) -> str:
-    return c.fmt_rhpi(value) if OBJECTIVES[name][1] == "N*km/h" else c.fmt(value, ".4g")
+def _fmt(name: str, value: float, spec: str = ".4g") -> str:
+    """An objective's value for the table: RHPI in kN*km/h, the others in ``spec``."""
+    return c.fmt_rhpi(value) if OBJECTIVES[name][1] == "N*km/h" else c.fmt(value, spec)
 
 
 def variable_unit(v) -> str:
@@ -345,8 +359,10 @@ def top_title(n: int = TOP) -> str:
 
 def print_result(con, res: OptimiseResult, car) -> None:
     """The top setups, the constraints at the best, the Pareto knee."""
+    from aeroride.report.optimise import column_format, constraint_text, evaluations_text
+
     p = res.problem
-    title = f"Setup optimisation: {car.name} ({len(res.history)} setups, "
+    title = f"Setup optimisation: {car.name} ({evaluations_text(res)}; "
     c.heading(con, printable(title + ", ".join(ci.name for ci in p.circuits) + ")"), first=True)
     names = list(dict.fromkeys(p.objectives))
     units = [c.RHPI_UNIT if OBJECTIVES[n][1] == "N*km/h" else OBJECTIVES[n][1] for n in names]
@@ -355,17 +371,18 @@ def print_result(con, res: OptimiseResult, car) -> None:
     formats = [variable_format(v) for v in p.variables]
     tbl = c.table(con, "setup", *var_heads, *heads, title=top_title())
     rows = [("baseline", 0)] + [(f"#{r + 1}", i) for r, i in enumerate(res.top(TOP))]
-    for label, i in rows:
+    got = {n: [res.history[i].objectives.get(n, math.nan) for _, i in rows] for n in names}
+    col = {n: column_format(v) for n, v in got.items()}  # one format per column
+    for row, (label, i) in enumerate(rows):
         e = res.history[i]
         lv = [c.fmt(x, f) for x, f in zip(e.levels, formats, strict=False)]
         lv = lv or ["-"] * len(p.variables)  # the baseline has no levels
-        tbl.add_row(label, *lv, *[_fmt(n, e.objectives.get(n, math.nan)) for n in names])
+        tbl.add_row(label, *lv, *[_fmt(n, got[n][row], col[n]) for n in names])
     c.print_table(con, tbl)
     for k, value, status in res.constraint_status():
         unit, f = UNITS[k.metric]
-        lo = "" if k.low is None else f"{k.low / f:g} <= "
-        hi = "" if k.high is None else f" <= {k.high / f:g}"
-        con.print(f"constraint {lo}{k.metric}{hi} [{unit}]: {value / f:.4g} -> {status}")
+        text = constraint_text(k, (unit, 1.0 / f))  # as written on the command line
+        con.print(f"constraint {text}: {value / f:.4g} -> {status}")
     for line in res.at_bounds():
         con.print(f"variable {line}")
     if res.knee is not None:

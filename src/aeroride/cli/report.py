@@ -92,6 +92,7 @@ def analyze_for_report(
 
 
 def run(args) -> int:
+    c.require_extra("matplotlib", "report")  # before the analysis, not after
     from aeroride import report  # matplotlib is imported only by the command that needs it
     from aeroride.cli.fullcar import is_full_car_file, run_report
 
@@ -129,6 +130,7 @@ def run(args) -> int:
     con = c.console()
     if notes or res.warnings:
         c.print_warnings(con, [*notes, *res.warnings])
-    con.print(f"Report written to {printable(path.parent)}")
+    names = sorted((p.name for p in path.parent.iterdir()), key=lambda n: (n != path.name, n))
+    con.print(c.wrote_line(names, path.parent))
     con.print(f"Open {printable(path)}")
     return 0

@@ -23,6 +23,7 @@ from aeroride.cli._options import (
 )
 from aeroride.core.car import AERO_DATUMS
 from aeroride.core.conventions import DEFAULT_BAND, to_kph
+from aeroride.errors import AeroRideWarning
 from aeroride.io.export import write_csv, write_json
 from aeroride.io.outputs import OutputDir
 from aeroride.io.rig_export import (
@@ -44,7 +45,6 @@ DEFAULT_OUT = "aeroride-rig"
 # (flag, default, help) of the options that take a value as text
 TEXT_OPTIONS = (
     ("--speed", "200 km/h", 'rig speed with its unit, default "200 km/h"'),
-    ("--sweep-range", "0.5:30", 'sweep band "LO:HI" [Hz], default 0.5:30'),
     ("--sweep-velocity", "30 mm/s", 'peak post velocity, default "30 mm/s"'),
     ("--kerb-height", "25 mm", 'kerb step height, default "25 mm"'),
     ("--kerb-ramp", "200 mm", 'kerb ramp length, default "200 mm"'),
@@ -60,7 +60,6 @@ METAVARS = {
     "--speed": "SPEED",
     "--speeds": "SPEC",
     "--weights": "TOML",
-    "--sweep-range": "LO:HI",
     "--sweep-velocity": "VELOCITY",
     "--kerb-height": "LENGTH",
     "--kerb-ramp": "LENGTH",
@@ -87,7 +86,13 @@ NUMBER_OPTIONS = (
         'sweep length [s; "90 s"], default 60',
     ),
     ("--dt", 1.0, MILLISECONDS, 'integration time step [ms; "0.5 ms"], default 1'),
-    ("--small-scale", 0.01, float, "--compare-linear also on the road scaled by this (0: no)"),
+    (
+        "--small-scale",
+        0.01,
+        float,
+        "--compare-linear also on the road scaled by this factor, its 'small F/R' columns: "
+        "the ratio rig/linear there (default 0.01; 0: no)",
+    ),
 )
 # (title, column of LinearComparison.columns, format, factor) of the printed comparison
 COMPARE_TABLE = (
@@ -118,8 +123,31 @@ FLAGS = (
 )
 
 
+class _Formatter(argparse.HelpFormatter):
+    """``--sweep-range LO HI`` shown as ``--band`` shows its pair (it also takes one "LO:HI")."""
+
+    def _format_args(self, action, default_metavar):
+        if action.dest == "sweep_range":
+            return "LO HI"
+        return super()._format_args(action, default_metavar)
+
+
+def _add_sweep_range(p) -> None:
+    """``--sweep-range LO HI`` as ``--band`` (one "LO:HI" word, its older form, too)."""
+    p.add_argument(
+        "--sweep-range",
+        nargs="+",
+        default=["0.5", "30"],
+        metavar="LO HI",
+        help='band of the sine sweep [Hz, or with a unit: "30 Hz"], written as --band (default '
+        '0.5 30; the older "LO:HI" in one word works too)',
+    )
+
+
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("rig", help=HELP, description=HELP + " (seed section 1.1).")
+    p = subparsers.add_parser(
+        "rig", help=HELP, description=HELP + " (seed section 1.1).", formatter_class=_Formatter
+    )
     c.add_car_argument(p)
     p.add_argument(
         "--input",
@@ -160,6 +188,7 @@ def add_parser(subparsers) -> None:
         help="frequency band [Hz] of --compare-linear: the road realisation and the linear RMS "
         f"(default {DEFAULT_BAND[0]:g} {DEFAULT_BAND[1]:g}, as analyze)",
     )
+    _add_sweep_range(p)
     for flag, text in FLAGS:
         p.add_argument(flag, action="store_true", help=text)
     p.add_argument(
@@ -233,9 +262,15 @@ def _compare(args, car, con, od: OutputDir, road, options) -> None:
     for k in range(speeds.size):
         t.add_row(*(c.fmt(cols[name][k] * scale, f) for _, name, f, scale in table))
     c.print_table(con, t)
+    smalls = (
+        f"; small F/R: the ratio rig/linear of the same runs on the road scaled by "
+        f"{args.small_scale:g} (--small-scale), where the car stays near its linear range"
+        if small is not None
+        else ""
+    )
     con.print(
-        "3 s.e.: three standard errors of an RMS from a Gaussian record of this length "
-        "(docs/rig.md); off: time with the tyre off the ground"
+        "ratio: rig RMS / linear RMS; 3 s.e.: three standard errors of an RMS from a Gaussian "
+        f"record of this length (docs/rig.md); off: time with the tyre off the ground{smalls}"
     )
     c.print_warnings(con, _compare_notes(cmp.runs))
     csv = cmp.columns(small)
@@ -333,6 +368,8 @@ def run(args) -> int:
     from aeroride.errors import AeroRideWarning
 
     clearance_from_args(args)  # a bad length fails before the car is loaded
+    if not args.no_figures:  # before the runs, not after
+        c.require_extra("matplotlib", "rig", "or --no-figures")
     if is_full_car_file(args.car):
         if args.clearance is not None:
             raise c.CliError("--clearance: the full-car rig takes the clearance of its car file")
@@ -346,6 +383,9 @@ def run(args) -> int:
 def _run(args, caught) -> int:
     car = with_clearance(c.load_car_arg(args), args)
     speed = c.parse_one_speed(args.speed, "--speed")
+    beyond = c.top_speed_note(car, speed, "--speed")
+    if beyond:  # printed with the run's warnings
+        warnings.warn(beyond, AeroRideWarning, stacklevel=1)
     for flag, zero in (("--duration", False), ("--road-scale", False), ("--small-scale", True)):
         c.finite_positive(getattr(args, flag[2:].replace("-", "_")), flag, "-", zero=zero)
     road, _ = c.road_from_args(args)
@@ -361,7 +401,7 @@ def _run(args, caught) -> int:
             _rig_runs(args, con, od, car, speed, kinds, road, (weights, refs), options, caught)
         if args.compare_linear:
             _compare(args, car, con, od, road, options)
-    con.print(f"Wrote {', '.join(p.name for p in od.written)} to {printable(out)}")
+    con.print(c.wrote_line((p.name for p in od.written), out))
     return 0
 
 
@@ -384,13 +424,39 @@ def _rig_runs(args, con, od, car, speed, kinds, road, weighting, options, caught
     for kind, r in results.items():
         if r is None:
             continue
-        write_csv(od.path(f"{kind}_time_history.csv"), *history_rows(r))
+        write_csv(od.path(f"{kind}_time_history.csv"), *clear_names(*history_rows(r)))
         if not args.no_figures:
             from aeroride.plots.rig import time_histories
 
             _figure(od, f"{kind}_time_history.png", time_histories(r))
     if rt.sweep is not None:
         _sweep_outputs(rt.sweep, car, speed, od, args.no_figures)
+
+
+# Columns of a run's time history added at its end under the names analyze uses (the columns
+# before them keep their names and meanings): (new name, the column it repeats)
+CLEAR_NAMES = tuple(
+    pair
+    for ax in ("front", "rear")
+    for pair in (
+        (f"ride_height_above_post_{ax}_mm", f"clearance_{ax}_mm"),
+        (f"height_above_mean_plane_{ax}_mm", f"ride_height_{ax}_mm"),
+    )
+)
+
+
+def clear_names(header: list[str], rows: list[list[str]]) -> tuple[list[str], list[list[str]]]:
+    """A time history with :data:`CLEAR_NAMES` appended: ``ride_height_above_post_*`` (the ride
+    height above the road under the wheel, as ``analyze`` and ``static`` mean it; the older
+    column calls it ``clearance_*``) and ``height_above_mean_plane_*`` (what the older
+    ``ride_height_*`` column holds: the height above the mean plane of the road)."""
+    where = [header.index(old) for _, old in CLEAR_NAMES if old in header]
+    if len(where) != len(CLEAR_NAMES):
+        return header, rows
+    return (
+        [*header, *(new for new, _ in CLEAR_NAMES)],
+        [[*row, *(row[i] for i in where)] for row in rows],
+    )
 
 
 def _sweep_outputs(r, car, speed, od: OutputDir, no_figures: bool) -> None:

@@ -20,6 +20,7 @@ import numpy as np
 
 from aeroride.cli import _common as c
 from aeroride.cli._options import (
+    OUT_RULE,
     add_clearance_argument,
     add_force_argument,
     add_linearisation_argument,
@@ -63,7 +64,7 @@ def add_parser(subparsers) -> None:
         "-o",
         metavar="DIR",
         help="write CSV, JSON, figures and an HTML page here (no default: without --out the "
-        "study is printed and nothing is written)",
+        f"study is printed and nothing is written; {OUT_RULE})",
     )
     p.add_argument("--no-figures", action="store_true", help="no PNG figures and no HTML page")
     add_force_argument(p)
@@ -150,6 +151,8 @@ def run(args) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PlausibilityWarning)
         clearance_from_args(args)  # a bad length fails before the car is loaded
+        if args.out and not args.no_figures:  # before the study, not after
+            c.require_extra("matplotlib", "study --out", "or --no-figures")
         car = with_clearance(c.load_car_arg(args), args)
         circuits = c.circuits_from_args(args)
         road, _ = c.road_from_args(args)
@@ -167,6 +170,7 @@ def run(args) -> int:
             seed=args.seed,
             compare=args.compare,
         )
+        plan = short_compare_names(plan, args.compare)
         if args.compare and args.clearance is not None:  # every compared car file
             cars = [(s, with_clearance(x, args)) for s, x in plan.setups]
             plan = dataclasses.replace(plan, setups=cars)
@@ -178,7 +182,7 @@ def run(args) -> int:
     if args.out:
         out = Path(args.out)
         written = write_outputs(out, res, car, road, figures=not args.no_figures, force=args.force)
-        con.print(f"\nWrote {', '.join(p.name for p in written)} to {printable(out)}")
+        con.print("\n" + c.wrote_line((p.name for p in written), out))
     return 0
 
 
@@ -212,6 +216,28 @@ def _run(args, plan, circuits, road, band, speeds) -> StudyResult:
     finally:
         if bar is not None:
             bar.stop()
+
+
+def short_compare_names(plan, files):
+    """A comparison of car files that share the baseline's ``name`` (copies of one car) names
+    each by its file alone ("rh35.toml"; "baseline" for the CAR argument), not by the car's
+    name and the file: the tables stay readable. Cars named apart keep their names."""
+    if plan.kind != "compare" or not files:
+        return plan
+    cars = [car for _, car in plan.setups]
+    if any(car.name != cars[0].name for car in cars):
+        return plan
+    shown = [Path(p).name for p in files]
+    if len(set(shown)) < len(shown):  # the same file name in two folders: the paths as given
+        shown = [str(p) for p in files]
+    names = ["baseline", *shown]
+    if len(set(names)) < len(names):
+        return plan
+    setups = [
+        (dataclasses.replace(setup, name=n), car)
+        for (setup, car), n in zip(plan.setups, names, strict=True)
+    ]
+    return dataclasses.replace(plan, setups=setups, names=names)
 
 
 def print_car_warnings(con, notes: list[tuple[str, tuple[str, ...]]]) -> None:

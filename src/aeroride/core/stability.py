@@ -49,8 +49,11 @@ __all__ = [
     "body_damping",
     "combined_index",
     "margin_text",
+    "mode_text",
+    "mode_time_constants",
     "onset_speed",
     "onset_text",
+    "overdamped",
     "speed_weights",
     "speeds_for_margin",
     "stability_index",
@@ -72,6 +75,7 @@ class StabilityIndex:
     onset: float | None  # [m/s] lowest unstable speed; None: stable at every analysed speed
     margin: float  # [-] (onset - v_top) / v_top (a lower bound when onset is None)
     v_top: float  # [m/s] the circuit's top speed
+    limit: str = ""  # why the search stopped short of the last analysed speed ("ground contact")
 
     def as_dict(self) -> dict:
         """Plain numbers, speeds in km/h, for JSON."""
@@ -99,6 +103,13 @@ def margin_text(st: StabilityIndex, percent: str = " %") -> str:
         return "none"
     top = to_kph(st.v_top)
     reach = top * (1.0 + st.margin)
+    first = f"{st.limit}, " if st.limit else ""  # the search stopped on the ground
+    if st.limit and st.margin >= 0.005:
+        return f"none up to {reach:.0f} km/h ({first}top speed + {100 * st.margin:.0f} %)"
+    if st.limit and st.margin > -0.005:
+        return f"none up to {reach:.0f} km/h ({first}top speed)"
+    if st.limit:
+        return f"none up to {reach:.0f} km/h ({first}below the top speed, {top:.0f} km/h)"
     if abs(st.margin) < 0.005:  # the analysed speeds end at the top speed: nothing seen beyond
         return f"none up to {reach:.0f} km/h (top speed)"
     if st.margin < 0:
@@ -112,6 +123,48 @@ def onset_text(onset: float | None, v_last: float | None = None) -> str:
     if onset is not None and np.isfinite(onset):
         return f"{to_kph(onset):.0f}"
     return "none" if v_last is None else f"none up to {to_kph(v_last):.0f} km/h"
+
+
+def overdamped(md: ModesResult) -> np.ndarray:
+    """Where a mode is two real roots, not an oscillation: bool (n, 4) per speed and DOF.
+
+    :func:`aeroride.core.modes.modes` gives such a DOF ``damped_frequency`` 0 and ``frequency``
+    ``sqrt(l1*l2)/2pi`` with ``zeta = -(l1+l2)/(2 sqrt(l1*l2)) > 1``, as for a single-DOF
+    oscillator: a frequency at which nothing oscillates. Display it as "overdamped" with its
+    time constants (:func:`mode_time_constants`)."""
+    zeta = np.asarray(md.damping_ratio, dtype=float)
+    still = np.asarray(md.damped_frequency, dtype=float) == 0.0
+    with np.errstate(invalid="ignore"):
+        return still & np.isfinite(zeta) & (zeta > 1.0) & (np.asarray(md.frequency) > 0)
+
+
+def mode_time_constants(md: ModesResult) -> tuple[np.ndarray, np.ndarray]:
+    """The two time constants [s] (n, 4) of each overdamped mode, fast and slow (NaN elsewhere).
+
+    From ``w_n = 2 pi f`` and ``zeta`` of the mode, its roots are
+    ``l = -w_n (zeta -/+ sqrt(zeta^2 - 1))`` and the time constants ``1/|l|``; the decay of a
+    disturbance of that DOF is the sum of the two exponentials.
+    """
+    wn = 2.0 * np.pi * np.asarray(md.frequency, dtype=float)
+    zeta = np.asarray(md.damping_ratio, dtype=float)
+    mask = overdamped(md)
+    root = np.sqrt(np.where(mask, zeta**2 - 1.0, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fast = np.where(mask, 1.0 / (wn * (zeta + root)), np.nan)
+        slow = np.where(mask, 1.0 / (wn * (zeta - root)), np.nan)
+    return fast, slow
+
+
+def mode_text(md: ModesResult, i: int, j: int, digits: str = ".2f") -> tuple[str, str, str]:
+    """(frequency [Hz], damping ratio [-], time constants [ms]) of mode ``j`` at speed index
+    ``i`` for a table: an oscillatory mode reads ("17.26", "0.287", ""), an overdamped one
+    ("overdamped", "1.287", "4.4 / 19.3")."""
+    f, z = md.frequency[i, j], md.damping_ratio[i, j]
+    zt = "-" if not np.isfinite(z) else f"{z:.3f}"
+    if overdamped(md)[i, j]:
+        fast, slow = (x[i, j] * 1e3 for x in mode_time_constants(md))
+        return "overdamped", zt, f"{fast:.3g} / {slow:.3g}"
+    return ("-" if not np.isfinite(f) else f"{f:{digits}}"), zt, ""
 
 
 def _distribution(circuit):
@@ -216,7 +269,9 @@ def onset_speed(md: ModesResult) -> float | None:
     return float(v[k - 1] + np.clip(t, 0.0, 1.0) * (v[k] - v[k - 1]))
 
 
-def stability_index(md: ModesResult, circuit) -> StabilityIndex:
+def stability_index(
+    md: ModesResult, circuit, *, v_physical: float | None = None, limit: str = "ground contact"
+) -> StabilityIndex:
     """The aero-stability index of a setup on a circuit (module docstring).
 
     Parameters
@@ -225,6 +280,12 @@ def stability_index(md: ModesResult, circuit) -> StabilityIndex:
         The modes over the analysed speeds [m/s] (``analyze(car).modes``).
     circuit : Circuit
         The circuit: its window or time-at-speed distribution weights the speeds.
+    v_physical : float, optional
+        The last physical speed [m/s] (``analyze(car).sweep.ground_contact_speed``: above it
+        the car is on the ground and the model's modes describe nothing). An onset above it is
+        not one, and "stable up to" stops there; None: every analysed speed counts.
+    limit : str
+        What ``v_physical`` is, for :func:`margin_text` ("ground contact").
 
     Returns
     -------
@@ -235,7 +296,12 @@ def stability_index(md: ModesResult, circuit) -> StabilityIndex:
     used = w > 0
     v_top = circuit_span(circuit)[1]
     onset = onset_speed(md)
-    reach = float(md.speed[-1]) if onset is None else onset
+    last = float(md.speed[-1])
+    ground = last if v_physical is None or not np.isfinite(v_physical) else float(v_physical)
+    cut = ground < last
+    if cut and onset is not None and onset > ground:
+        onset = None  # on the ground: not an instability of the car on its springs
+    reach = (ground if cut else last) if onset is None else onset
     margin = (reach - v_top) / v_top if v_top > 0 else np.inf
     zw = float(w @ z)
     penalty = 0.0 if onset is None else max(0.0, 1.0 - margin / MARGIN_REF)
@@ -247,6 +313,7 @@ def stability_index(md: ModesResult, circuit) -> StabilityIndex:
         onset=onset,
         margin=float(margin),
         v_top=v_top,
+        limit=limit if cut and onset is None else "",
     )
 
 

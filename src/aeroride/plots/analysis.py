@@ -20,6 +20,7 @@ import matplotlib as mpl
 import numpy as np
 from matplotlib import ticker as mticker
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from aeroride.core.conventions import to_kph
 from aeroride.core.quasistatic import AXLES
@@ -252,7 +253,11 @@ def axle_rates(sweep, ax=None) -> Figure:
     )
     a.set_xlim(v[0], v[-1])
     a.set_ylim(bottom=0)
-    a.legend(loc="upper left", ncol=2)
+    if ax is None:  # below the axes, off the curves (a step sits where a legend would)
+        handles, labels = a.get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=3)
+    else:
+        a.legend(loc="best", ncol=2)
     return fig
 
 
@@ -482,30 +487,46 @@ def modes(md, ax=None) -> Figure:
     """
     fig, axes = _axes(ax, 2, figsize=(12, 4.2))
     v = md.speed_kph
+    from aeroride.core.stability import overdamped
+
     freq = np.where(np.isfinite(md.frequency), md.frequency, np.nan)
     zeta = np.where(np.isfinite(md.damping_ratio), md.damping_ratio, np.nan)
+    slow = overdamped(md)
+    handles = []
     for j, (name, color) in enumerate(zip(md.names, MODE_COLORS, strict=True)):
-        axes[0].plot(v, freq[:, j], color=color, label=name)
-        axes[1].plot(v, zeta[:, j], color=color, label=name)
+        # the whole curve (labelled) dotted, solid over it where the mode oscillates: dotted is
+        # left where it is two real roots (overdamped)
+        for a, y in ((axes[0], freq[:, j]), (axes[1], zeta[:, j])):
+            dots = slow[:, j].any()
+            a.plot(v, y, color=color, label=name, ls=":" if dots else "-", lw=1.6)
+            if dots:
+                a.plot(v, _where(y, ~slow[:, j]), color=color)
+        handles.append(Line2D([], [], color=color, label=name))
     axes[1].axhline(0.0, color="k", lw=0.9)
     for a in axes:
         _mark_unstable(a, v, md.unstable)
         a.set_xlim(v[0], v[-1])
         a.set_xlabel(SPEED_LABEL)
-    handles, labels = axes[0].get_legend_handles_labels()
+    labels = list(md.names)
     if ax is None:
         fig.legend(handles, labels, loc="outside lower center", ncol=len(labels))
     else:
-        axes[0].legend(loc="best", ncol=2)
-    axes[0].set(ylabel="Undamped natural frequency [Hz]", title="Mode frequencies")
+        axes[0].legend(handles, labels, loc="best", ncol=2)
+    title = "Mode frequencies" + ("; dotted: overdamped, no oscillation" if slow.any() else "")
+    axes[0].set(ylabel="Undamped natural frequency [Hz]", title=title)
     axes[0].set_ylim(bottom=0)
     stable = "" if md.unstable.any() else f" (stable at every speed to {v[-1]:.0f} km/h)"
     axes[1].set(ylabel="Damping ratio ζ [-]", title="Mode damping ratios" + stable)
     return fig
 
 
+def _where(y: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """``y`` where ``mask``, NaN elsewhere (a line with gaps)."""
+    return np.where(mask, y, np.nan)
+
+
 @_styled
-def stability(md, circuits=(), ax=None) -> Figure:
+def stability(md, circuits=(), ax=None, v_physical=None) -> Figure:
     """The aero-stability index's inputs: the body-mode damping ratio vs speed and, below, the
     speeds each circuit is driven at with its index S (docs/optimisation.md).
 
@@ -515,7 +536,8 @@ def stability(md, circuits=(), ax=None) -> Figure:
     Bottom: each circuit's speeds (where its time-at-speed distribution has time), the top speed
     plus the 20 % margin as a tick, and S.
 
-    ``ax`` is one axes (the curves only) or two (curves, circuit strip).
+    ``ax`` is one axes (the curves only) or two (curves, circuit strip); ``v_physical`` [m/s]
+    the last physical speed (the quasi-static ground contact), where the margin's search stops.
     """
     from aeroride.core.stability import (
         BODY_MODES,
@@ -523,7 +545,6 @@ def stability(md, circuits=(), ax=None) -> Figure:
         ZETA_REF,
         body_damping,
         circuit_span,
-        onset_speed,
     )
 
     circuits = tuple(circuits)
@@ -551,14 +572,7 @@ def stability(md, circuits=(), ax=None) -> Figure:
     a.axhline(ZETA_REF, color=GREY, ls="--", lw=1.0, label=f"reference ζ = {ZETA_REF:g}")
     a.axhline(0.0, color="k", lw=0.8)
     _mark_unstable(a, v, md.unstable)
-    onset = onset_speed(md)
-    if onset is not None:
-        _mark_speed(a, to_kph(onset), UNSTABLE, f"onset of instability {to_kph(onset):.0f} km/h")
-    where = (
-        f"unstable from {to_kph(onset):.0f} km/h"
-        if onset is not None
-        else (f"stable at every analysed speed to {v[-1]:.0f} km/h")
-    )
+    where = _onset_and_ground(a, md, v, v_physical)
     a.set(ylabel="Damping ratio ζ [-]", title=f"Body-mode damping vs speed ({where})")
     reach = max([v[-1], *(to_kph(circuit_span(c)[1]) * (1 + MARGIN_REF) for c in circuits)])
     if reach > v[-1] + 1e-9:  # the margin reaches beyond the analysed speeds
@@ -569,18 +583,35 @@ def stability(md, circuits=(), ax=None) -> Figure:
     if strip is None or not circuits:
         a.set_xlabel(SPEED_LABEL)
         return fig
-    _stability_strip(strip, md, circuits)
+    _stability_strip(strip, md, circuits, v_physical)
     return fig
 
 
-def _stability_strip(strip, md, circuits) -> None:
+def _onset_and_ground(a, md, v, v_physical) -> str:
+    """Mark the onset of instability and the speeds on the ground; the title's words."""
+    from aeroride.core.stability import onset_speed
+
+    onset = onset_speed(md)
+    ground = None if v_physical is None or to_kph(v_physical) >= v[-1] else to_kph(v_physical)
+    if onset is not None and ground is not None and to_kph(onset) > ground:
+        onset = None  # on the ground: not an instability of the car on its springs
+    if onset is not None:
+        _mark_speed(a, to_kph(onset), UNSTABLE, f"onset of instability {to_kph(onset):.0f} km/h")
+        return f"unstable from {to_kph(onset):.0f} km/h"
+    if ground is not None:
+        a.axvspan(ground, v[-1], color="#8c6d46", alpha=0.13, lw=0, label="on the ground")
+        return f"stable up to the ground contact at {ground:.0f} km/h"
+    return f"stable at every analysed speed to {v[-1]:.0f} km/h"
+
+
+def _stability_strip(strip, md, circuits, v_physical=None) -> None:
     """One bar per circuit over the speeds it is driven at, its S and margin, and a tick at
     the top speed plus the margin the index asks for."""
     from aeroride.core.stability import MARGIN_REF, circuit_span, margin_text, stability_index
 
     for k, c in enumerate(circuits):
         lo, hi = (to_kph(x) for x in circuit_span(c))
-        st = stability_index(md, c)
+        st = stability_index(md, c, v_physical=v_physical)
         strip.barh(k, hi - lo, left=lo, height=0.72, color="#b9b9b9", gid=c.name)
         strip.plot([hi * (1 + MARGIN_REF)] * 2, [k - 0.36, k + 0.36], color=UNSTABLE, lw=1.4)
         margin = margin_text(st)
@@ -686,7 +717,7 @@ def figure(res, name: str, circuits=None) -> Figure:
         "contact_load_rms": lambda: contact_load_rms(resp, circuits),
         "rhpi_bars": lambda: rhpi_bars(res.rhpi),
         "modes": lambda: modes(res.modes),
-        "stability": lambda: stability(res.modes, circuits),
+        "stability": lambda: stability(res.modes, circuits, v_physical=sw.ground_contact_speed),
         "damper_curves": lambda: _damper_curves(res),
         "rhpi_t": lambda: _rhpi_t(res),
     }

@@ -273,11 +273,13 @@ CAPTIONS = {
     "(the contact-load RMS the tyre sees on average over a lap); lower is better. Bottom: the "
     "circuits' speed distributions (Table 1 statistics or a lap simulation).",
     "modes": "Undamped natural frequency and damping ratio of the four modes vs speed; speeds "
-    "with an unstable root are shaded red.",
+    "with an unstable root are shaded red. Dotted: an overdamped mode (two real roots, damping "
+    "ratio above 1): it does not oscillate, and its frequency is only sqrt(l1*l2)/2pi.",
     "stability": "Top: damping ratio of the body modes (heave, pitch) vs speed and the body "
     "damping the aero-stability index weighs (the smaller of the two; the least damped mode of "
     "all where the model is unstable); dashed: the reference ratio 0.3; red: unstable speeds and "
-    "the onset of instability; grey: beyond the analysed speeds. Bottom: the speeds each circuit "
+    "the onset of instability; brown: on the ground (above the quasi-static ground contact); "
+    "grey: beyond the analysed speeds. Bottom: the speeds each circuit "
     "is driven at, its index S and margin; red tick: the top speed plus 20 %, where the onset "
     "should lie at the earliest.",
 }
@@ -360,11 +362,21 @@ def _car_table(res) -> str:
         car_rows.append(
             (
                 f"{name}: frequency [Hz] / damping ratio at rest → {top:.0f} km/h",
-                f"{_num(md.frequency[0, k], '.2f')} / {_num(md.damping_ratio[0, k], '.3f')} → "
-                f"{_num(md.frequency[-1, k], '.2f')} / {_num(md.damping_ratio[-1, k], '.3f')}",
+                f"{_mode_cell(md, 0, k)} → {_mode_cell(md, -1, k)}",
             )
         )
     return _table(["Whole car", "value"], car_rows)
+
+
+def _mode_cell(md, i: int, k: int) -> str:
+    """ "4.14 / 0.339", or "overdamped (ζ 1.287; time constants 4.4 / 19.3 ms)" for two real
+    roots (no oscillation: their sqrt(l1*l2)/2pi is not a frequency of anything)."""
+    from aeroride.core.stability import mode_text
+
+    f, z, taus = mode_text(md, i, k)
+    if taus:
+        return f"overdamped (ζ {z}; time constants {taus} ms)"
+    return f"{f} / {z}"
 
 
 def _rhpi_table(res) -> str:
@@ -418,7 +430,14 @@ def _stability_section(res) -> str:
     md = res.modes
     top = md.speed_kph[-1]
     onset = onset_speed(md)
-    if onset is None:
+    ground = res.sweep.ground_contact_speed
+    if ground is not None and to_kph(ground) < top and (onset is None or onset > ground):
+        verdict = (
+            "The linear model is stable up to the quasi-static ground contact at "
+            f"{to_kph(ground):.0f} km/h; the speeds above it (to {top:.0f} km/h) are on the "
+            "ground and say nothing of the car's stability."
+        )
+    elif onset is None:
         verdict = f"The linear model is stable at every analysed speed, up to {top:.0f} km/h."
     else:
         verdict = (
@@ -438,7 +457,7 @@ def _stability_section(res) -> str:
         return intro
     rows = []
     for c in res.rhpi.circuits:
-        st = stability_index(md, c)
+        st = stability_index(md, c, v_physical=res.sweep.ground_contact_speed)
         rows.append(
             (
                 _e(c.name),
