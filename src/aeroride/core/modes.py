@@ -49,7 +49,9 @@ class ModesResult:
 
     def to_dataframe(self):
         """One row per speed and mode (pandas, imported lazily): the modal summary."""
-        import pandas as pd
+        from aeroride.core.frames import pandas
+
+        pd = pandas()
 
         rows = []
         for i, v in enumerate(self.speed_kph):

@@ -329,7 +329,7 @@ def _circuit_values(problem: Problem, res: AnalysisResult) -> tuple[dict, str]:
             "rhpi_rear": float(r.index[i, 1]),
             "rhpi": float(r.index[i, 2]),
             "rhpi_t": float(np.asarray(r.time_weighted)[i, 2]),
-            "stability": stability_index(md, c).index,
+            "stability": stability_index(md, c, v_physical=sw.ground_contact_speed).index,
             "damping": float(zb[w > 0].min()),
             "balance_shift": float(bal.max() - bal.min()) if bal.size else 0.0,
         }

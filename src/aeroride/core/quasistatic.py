@@ -507,7 +507,9 @@ class SweepResult:
 
     def to_dataframe(self):
         """The sweep as a pandas DataFrame in engineering units (pandas imported lazily)."""
-        import pandas as pd
+        from aeroride.core.frames import pandas
+
+        pd = pandas()
 
         cols = {"speed_kph": self.speed_kph}
         for i, ax in enumerate(AXLES):

@@ -613,7 +613,9 @@ class ResponseResult:
 
     def to_dataframe(self):
         """Per speed: validity, contact-load RMS [N] and RMS share (pandas, imported lazily)."""
-        import pandas as pd
+        from aeroride.core.frames import pandas
+
+        pd = pandas()
 
         cols = {"speed_kph": self.speed_kph, "valid": self.valid}
         for i, ax in enumerate(AXLES):

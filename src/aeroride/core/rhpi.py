@@ -178,7 +178,9 @@ class RhpiResult:
         }
 
     def to_dataframe(self):
-        import pandas as pd
+        from aeroride.core.frames import pandas
+
+        pd = pandas()
 
         rows = []
         tw = np.asarray(self.time_weighted)

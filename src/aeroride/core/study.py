@@ -333,7 +333,9 @@ class StudyResult:
 
     def to_dataframe(self):
         """One row per setup and circuit (pandas, imported lazily)."""
-        import pandas as pd
+        from aeroride.core.frames import pandas
+
+        pd = pandas()
 
         rows = []
         rank = self.rank()
@@ -538,7 +540,7 @@ def _evaluate_one(
     out["window_errors"][i] = tuple(reason for _, reason in r.skipped)
     ground = _ride_height(out, i, resp, linearisation)
     out["warnings"][i] = (*sw.warnings, *resp.warnings, *out["window_errors"][i], *ground)
-    _stability(out, i, resp.modes, circuits)
+    _stability(out, i, resp.modes, circuits, sw.ground_contact_speed)
 
 
 def _ride_height(out: dict, i: int, resp, linearisation: str) -> list[str]:
@@ -552,11 +554,12 @@ def _ride_height(out: dict, i: int, resp, linearisation: str) -> list[str]:
     )
 
 
-def _stability(out: dict, i: int, md, circuits) -> None:
+def _stability(out: dict, i: int, md, circuits, v_physical: float | None) -> None:
     """The aero-stability index of row ``i`` on every circuit, from the modes of its analysis
-    (also where the circuit has no RHPI: an unstable window is what S is about)."""
+    (also where the circuit has no RHPI: an unstable window is what S is about), up to the
+    last physical speed ``v_physical`` [m/s] (the quasi-static ground contact), as analyze."""
     for j, circ in enumerate(circuits):
-        st = stability_index(md, circ)
+        st = stability_index(md, circ, v_physical=v_physical)
         out["stability"][i, j], out["margin"][i, j] = st.index, st.margin
         out["zeta_weighted"][i, j], out["zeta_worst"][i, j] = st.zeta_weighted, st.zeta_worst
     onset = onset_speed(md)

@@ -117,7 +117,10 @@ def analysis_dict(res) -> dict:
                     for i, c in enumerate(res.rhpi.circuits)
                 },
                 "stability": {
-                    c.name: stability_index(res.modes, c).as_dict() for c in res.rhpi.circuits
+                    c.name: stability_index(
+                        res.modes, c, v_physical=res.sweep.ground_contact_speed
+                    ).as_dict()
+                    for c in res.rhpi.circuits
                 },
                 "rhpi_t_N": {
                     c.name: dict(zip(res.rhpi.COLUMNS, res.rhpi.time_weighted[i], strict=True))

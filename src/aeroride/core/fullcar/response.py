@@ -331,7 +331,9 @@ class FullResponseResult:
 
     def to_dataframe(self):
         """Per speed: validity and the RMS of every corner and axle [N] (pandas, lazily)."""
-        import pandas as pd
+        from aeroride.core.frames import pandas
+
+        pd = pandas()
 
         cols: dict = {"speed_kph": self.speed_kph, "valid": self.valid}
         for i, name in enumerate(CORNER_KEYS):
