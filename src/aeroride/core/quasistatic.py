@@ -505,12 +505,9 @@ class SweepResult:
         """Tyre vertical rate per axle [N/m] (2,)."""
         return np.array([self.car.front.tyre_rate, self.car.rear.tyre_rate])
 
-    def to_dataframe(self):
-        """The sweep as a pandas DataFrame in engineering units (pandas imported lazily)."""
-        from aeroride.core.frames import pandas
-
-        pd = pandas()
-
+    def columns(self) -> dict[str, np.ndarray]:
+        """The sweep's table in engineering units, by column name: the columns of
+        :meth:`to_dataframe` and of ``aeroride static --csv`` / the report's ``sweep.csv``."""
         cols = {"speed_kph": self.speed_kph}
         for i, ax in enumerate(AXLES):
             cols[f"ride_height_{ax}_mm"] = self.ride_height[:, i] * 1e3
@@ -529,7 +526,14 @@ class SweepResult:
             aero_balance_front=self.balance,
             downforce_N=self.downforce,
         )
-        return pd.DataFrame(cols)
+        return cols
+
+    def to_dataframe(self):
+        """The sweep as a pandas DataFrame in engineering units (pandas imported lazily): the
+        columns of :meth:`columns`."""
+        from aeroride.core.frames import pandas
+
+        return pandas().DataFrame(self.columns())
 
 
 _Metric = Callable[[np.ndarray, np.ndarray], np.ndarray]

@@ -197,31 +197,13 @@ def write_json(path, data: dict) -> Path:
 
 
 def sweep_rows(sw) -> tuple[list[str], list[list]]:
-    """The sweep as a CSV table (header, rows) in engineering units."""
-    df_cols = [
-        ("speed_kph", sw.speed_kph),
-        *[(f"ride_height_{ax}_mm", sw.ride_height[:, i] * 1e3) for i, ax in enumerate(AXLES)],
-        *[
-            (f"suspension_travel_{ax}_mm", sw.wheel_travel[:, i] * 1e3)
-            for i, ax in enumerate(AXLES)
-        ],
-        *[(f"spring_travel_{ax}_mm", sw.spring_travel[:, i] * 1e3) for i, ax in enumerate(AXLES)],
-        *[
-            (f"tyre_deflection_{ax}_mm", sw.tyre_deflection[:, i] * 1e3)
-            for i, ax in enumerate(AXLES)
-        ],
-        *[(f"bump_stop_force_{ax}_N", sw.bump_stop_force[:, i]) for i, ax in enumerate(AXLES)],
-        *[(f"axle_rate_{ax}_N_per_mm", sw.axle_rate[:, i] * 1e-3) for i, ax in enumerate(AXLES)],
-        *[(f"downforce_{ax}_N", sw.axle_downforce[:, i]) for i, ax in enumerate(AXLES)],
-        ("downforce_N", sw.downforce),
-        ("cz", sw.cz),
-        ("aero_balance_front", sw.balance),
-        ("cm", sw.cm),
-    ]
-    header = [name for name, _ in df_cols]
-    cols = [np.asarray(v, dtype=float) for _, v in df_cols]
+    """The sweep as a CSV table (header, rows) in engineering units: the columns of
+    ``SweepResult.to_dataframe()`` (:meth:`~aeroride.core.quasistatic.SweepResult.columns`),
+    six significant digits, bump-stop contact as 0/1."""
+    table = sw.columns()
+    cols = [np.asarray(v, dtype=float) for v in table.values()]
     rows = [[f"{c[i]:.6g}" for c in cols] for i in range(sw.speed.size)]
-    return header, rows
+    return list(table), rows
 
 
 def write_csv(path, header, rows) -> Path:
