@@ -173,7 +173,7 @@ def test_coherence_is_refused_for_a_half_car(tmp_path, capsys):
          "--out", str(tmp_path / "o")]
     )  # fmt: skip
     assert code != 0
-    assert "--coherence: for a full-car file only" in capsys.readouterr().err
+    assert "--coherence applies to a full-car file; " in capsys.readouterr().err
 
 
 def test_bar_rate_moves_the_corner_rhpi_objective(tmp_path):

@@ -186,6 +186,38 @@ def is_full_car_file(path) -> bool:
     return bool(keys & {"roll_inertia", "track_width"})
 
 
+# (dest, flag, default or the values a half car may take) of the options that only a full-car
+# file uses, per command
+FULL_CAR_ONLY = {
+    "rig": (
+        ("kerb_side", "--kerb-side", ("left", "both")),  # both: the half car's own strike
+        ("road_profile_right", "--road-profile-right", None),
+        ("coherence", "--coherence", "isotropic"),
+        ("aero_downforce", "--aero-downforce", None),
+        ("aero_balance", "--aero-balance", None),
+        ("aero_roll_moment", "--aero-roll-moment", None),
+    ),
+    "report": (("rig_speed", "--rig-speed", None), ("coherence", "--coherence", "isotropic")),
+    "optimise": (("coherence", "--coherence", "isotropic"),),
+}
+
+
+def refuse_full_car_options(args, command: str) -> None:
+    """A CliError if a full-car-only option of ``command`` is given with a half-car file: it
+    would change nothing, and saying nothing would let the user believe it did."""
+    from aeroride.io.fullcar import example_full_car_path
+
+    for dest, flag, default in FULL_CAR_ONLY[command]:
+        allowed = default if isinstance(default, tuple) else (default,)
+        if getattr(args, dest, allowed[0]) not in allowed:
+            what = "the built-in example" if args.car is None else printable(str(args.car))
+            raise c.CliError(
+                f"{flag} applies to a full-car file; {what} is a half car (a full-car file adds "
+                f"roll_inertia and track_width, docs/full-car.md; the example: "
+                f"{printable(str(example_full_car_path()))})"
+            )
+
+
 def add_rig_arguments(p) -> None:
     """The full car's options of ``aeroride rig`` (the half car's options keep their names)."""
     p.add_argument(

@@ -245,6 +245,9 @@ def _builder(args, kinds):
             soft_wrap=True,
         )
         return make, make.car, True
+    from aeroride.cli.fullcar import refuse_full_car_options
+
+    refuse_full_car_options(args, "optimise")
     car = with_clearance(c.load_car_arg(args), args)  # every setup keeps it (as a study's)
     return SetupBuilder(car, kinds), car, False
 
@@ -262,8 +265,6 @@ def run(args) -> int:
     variables, kinds = _variables(args.ranges, args.integer)
     make, car, full = _builder(args, kinds)
     circuits = c.circuits_from_args(args)
-    if not full and args.coherence != "isotropic":
-        raise c.CliError("--coherence: for a full-car file only (the half car has no roll)")
     analysis = {"road": c.road_from_args(args)[0], "band": c.band_from_args(args)}
     problem = Problem(
         make,

@@ -94,10 +94,11 @@ def analyze_for_report(
 def run(args) -> int:
     c.require_extra("matplotlib", "report")  # before the analysis, not after
     from aeroride import report  # matplotlib is imported only by the command that needs it
-    from aeroride.cli.fullcar import is_full_car_file, run_report
+    from aeroride.cli.fullcar import is_full_car_file, refuse_full_car_options, run_report
 
     if is_full_car_file(args.car):
         return run_report(args)
+    refuse_full_car_options(args, "report")
 
     road, _ = c.road_from_args(args)
     band = c.band_from_args(args)

@@ -364,7 +364,7 @@ def _run_inputs(args, car, speed: float, kinds) -> dict:
 
 
 def run(args) -> int:
-    from aeroride.cli.fullcar import is_full_car_file, run_rig
+    from aeroride.cli.fullcar import is_full_car_file, refuse_full_car_options, run_rig
     from aeroride.errors import AeroRideWarning
 
     clearance_from_args(args)  # a bad length fails before the car is loaded
@@ -374,6 +374,7 @@ def run(args) -> int:
         if args.clearance is not None:
             raise c.CliError("--clearance: the full-car rig takes the clearance of its car file")
         return run_rig(args)
+    refuse_full_car_options(args, "rig")
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AeroRideWarning)
