@@ -53,7 +53,8 @@ def run(args) -> int:
     _bump_stops(con, car)
     _modes_at_rest(con, md)
     _aero(con, car, rest)
-    return _verdict(con, car, md)
+    unstable = _full_car(con, args)
+    return _verdict(con, car, md, unstable)
 
 
 def _axles(con, car, rest) -> None:
@@ -123,13 +124,12 @@ def _bump_stops(con, car) -> None:
     c.print_table(con, t)
 
 
-def _modes_at_rest(con, md) -> None:
+def _modes_at_rest(con, md, title: str = "Natural frequencies at rest") -> None:
     con.print()
     heads = ["mode", "frequency\nHz", "damping ratio\n-"]
     rows = [(name, *mode_text(md, 0, j)) for j, name in enumerate(md.names)]
     slow = overdamped(md)[0].any()
-    t = c.table(con, *heads, *(["time constants\nms"] if slow else []),
-                title="Natural frequencies at rest")  # fmt: skip
+    t = c.table(con, *heads, *(["time constants\nms"] if slow else []), title=title)
     for row in rows:
         t.add_row(*(row if slow else row[:3]))
     c.print_table(con, t)
@@ -165,12 +165,67 @@ def _aero(con, car, rest) -> None:
         c.print_table(con, t)
 
 
-def _verdict(con, car, md) -> int:
+def _full_car(con, args) -> bool:
+    """For a full-car file, what the half-car reduction above leaves out: the roll stiffness
+    of each axle (springs and bars) and its distribution, the warp stiffness, and the seven
+    modes of the four-wheel car at rest. Returns whether that car is unstable at rest."""
+    from aeroride.cli.fullcar import is_full_car_file
+
+    if args.car is None or not is_full_car_file(args.car):
+        return False
+    from aeroride.core.fullcar import full_modes, warp_stiffness
+    from aeroride.core.fullcar import linearise as full_linearise
+    from aeroride.core.fullcar import sweep as full_sweep
+    from aeroride.io.fullcar import load_full_car
+
+    with warnings.catch_warnings():  # the file's plausibility warnings are listed once, below
+        warnings.simplefilter("ignore", PlausibilityWarning)
+        full = load_full_car(args.car)
+    lin = full_linearise(full_sweep(full, [0.0]))
+    _roll(con, full, float(warp_stiffness(lin)[0]))
+    md = full_modes(lin)
+    _modes_at_rest(con, md, "Natural frequencies at rest, four-wheel car")
+    return bool(md.unstable[0])
+
+
+def _roll(con, full, warp: float) -> None:
+    import numpy as np
+
+    deg = np.pi / 180.0  # [rad] per degree: roll stiffness per degree of body roll
+    t = np.array([full.track_front, full.track_rear])
+    wheel = np.array([sum(e.wheel_rate for e in corner) for corner in full.corners])
+    k_wheel = np.array([wheel[0] + wheel[1], wheel[2] + wheel[3]]) / 2.0
+    springs, bars = k_wheel * t**2 / 2.0 * deg, full.anti_roll_bar * t**2 / 2.0 * deg
+    total = springs + bars  # = full.roll_stiffness [N*m/rad] * deg
+    con.print()
+    con.print("Four-wheel car (this file's roll keys; the tables above are its half-car reduction)")
+    heads = ("axle", "track\nmm", "wheel rate\nN/mm", "bar at wheel\nN/mm", "springs\nN*m/deg",
+             "bar\nN*m/deg", "roll stiffness\nN*m/deg", "share of car\n%",
+             "bar share\n%")  # fmt: skip
+    tab = c.table(con, *heads, title="Roll stiffness, bump stops open")
+    for i, ax in enumerate(AXLES):
+        tab.add_row(ax, c.fmt(t[i] * 1e3, ".0f"), c.fmt(k_wheel[i] * 1e-3, ".1f"),
+                    c.fmt(full.anti_roll_bar[i] * 1e-3, ".1f"), c.fmt(springs[i], ".0f"),
+                    c.fmt(bars[i], ".0f"), c.fmt(total[i], ".0f"),
+                    c.fmt(100 * total[i] / total.sum(), ".1f"),
+                    c.fmt(100 * bars[i] / total[i], ".1f"))  # fmt: skip
+    c.print_table(con, tab)
+    con.print(
+        f"Front share of the roll stiffness {100 * total[0] / total.sum():.1f} %; warp "
+        f"stiffness at the wheels (body free) {warp * 1e-3:.1f} N/mm; roll inertia "
+        f"{full.roll_inertia:.0f} kg*m^2",
+        soft_wrap=True,
+    )
+
+
+def _verdict(con, car, md, full_unstable: bool = False) -> int:
     """The warnings (plausibility and stability at rest), then the verdict line."""
     con.print()
     notes = [str(w) for w in car.meta.get("warnings", ())]
     if md.unstable[0]:
         notes.append("the linear model is unstable at rest")
+    if full_unstable:
+        notes.append("the four-wheel car's linear model is unstable at rest")
     c.print_warnings(con, notes)
     source = printable(c.car_source(car))
     if notes:
