@@ -8,6 +8,14 @@ quantity of the quasi-static sweep and of the linear model has a closed form.
 from __future__ import annotations
 
 import dataclasses
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -177,7 +185,12 @@ def _run_in_an_empty_directory(tmp_path_factory, monkeypatch):
 
 
 def _slow_cost(item) -> float:
-    """The rough cost [s] of a test marked ``slow`` (``slow(25)``; 3 s unless told), else 0."""
+    """The rough cost [s] of a test marked ``slow`` (``slow(25)``; 3 s unless told), else 0;
+    -1 for a test that reads a background job of this run (it runs last, when the job is done).
+    """
+    job = getattr(getattr(item, "module", None), "BACKGROUND_JOB", None)
+    if job is not None and job_started(job):
+        return -1.0
     mark = item.get_closest_marker("slow")
     if mark is None:
         return 0.0
@@ -199,5 +212,180 @@ def pytest_collection_modifyitems(config, items):
 
     cost: dict[str, float] = {}
     for item in items:
-        cost[file_of(item)] = max(cost.get(file_of(item), 0.0), _slow_cost(item))
+        cost[file_of(item)] = max(cost.get(file_of(item), -1.0), _slow_cost(item))
     items.sort(key=lambda item: -cost[file_of(item)])
+
+
+# --------------------------------------------------------------------------------------------
+# First-run costs, paid once per run and while the workers collect
+#
+# On a fresh checkout two things cost far more than any test: mypy without its cache (about
+# 25 s of CPU, tests/project/test_typing.py) and numba compiling the kernels into their cache
+# (about 12 s, which every pytest-xdist worker would pay on its own). For the whole suite
+# (``pytest`` with no paths, the README's command) the main process starts them as background
+# jobs before the workers start collecting: mypy's result is picked up by its test, and a worker
+# about to compile a numba function first waits for the kernels' job, then loads its cache. A
+# warm checkout runs mypy from its cache (under 1 s) and starts no kernel job.
+
+ROOT = Path(__file__).resolve().parents[1]
+_JOBS_DIR = "AERORIDE_TEST_JOBS"  # environment: the folder of this run's background jobs
+_KERNEL_SOURCES = ("core/_kernel.py", "core/fullcar/kernel.py", "core/rig/rhs.py")
+_JOB_TIMEOUT = 900.0  # [s] a background job's result is waited for this long at most
+_started: dict[str, subprocess.Popen] = {}
+_folder: list[Path] = []
+
+
+def _mypy_job() -> tuple[int, str]:
+    """mypy on ``src`` with the project's configuration: (exit code, its output)."""
+    out = subprocess.run(
+        [sys.executable, "-m", "mypy", "--config-file", str(ROOT / "pyproject.toml")],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
+    return out.returncode, out.stdout + out.stderr
+
+
+def _kernels_job() -> tuple[int, str]:
+    """Compile every numba kernel of the package into its cache: the half car's variance sums,
+    the full car's sums and coherence table, and the rig's single and batch runs."""
+    import warnings
+
+    import aeroride as ar
+    from aeroride.core import _kernel
+    from aeroride.core import rig as rig_module
+    from aeroride.core.fullcar import FullCar
+    from aeroride.core.fullcar.analysis import analyze_full
+    from aeroride.core.fullcar.kernel import isotropic_w2
+
+    warnings.simplefilter("ignore")
+    car = ar.load_car()
+    speeds = np.array([50.0, 200.0]) / 3.6
+    with _kernel.prefer("numba"):
+        ar.analyze(car, (), speeds=speeds)
+        full = FullCar(car=car, roll_inertia=120.0, track_front=1.5, track_rear=1.5)
+        analyze_full(full, (), speeds=speeds)
+        isotropic_w2([0.5], np.array([1.0, 2.0]))
+    inp = rig_module.road_input(ar.iso8608("C"), 50.0, car.wheelbase, duration=0.2, warmup=0.1)
+    rig_module.simulate(car, 50.0, inp)
+    rig_module.simulate_batch(car, [50.0, 45.0], inp, compiled=True, parallel=True)
+    return 0, ""
+
+
+JOBS = {"mypy": _mypy_job, "kernels": _kernels_job}
+
+
+def run_job(name: str) -> dict:
+    """Run the job ``name`` here: ``{"rc": exit code, "output": what it printed}``."""
+    try:
+        rc, output = JOBS[name]()
+    except Exception as exc:  # reported by whoever reads the result
+        rc, output = 1, f"{type(exc).__name__}: {exc}"
+    return {"rc": rc, "output": output}
+
+
+def _write_job_result(name: str, result: Path) -> None:
+    """Run a job and write its result as JSON (atomically: a reader sees all of it or none)."""
+    tmp = result.with_suffix(".tmp")
+    tmp.write_text(json.dumps(run_job(name)))
+    os.replace(tmp, result)
+
+
+def _kernels_cached() -> bool:
+    """Whether numba's cache holds the kernels of every kernel module, newer than its source."""
+    src = ROOT / "src" / "aeroride"
+    for rel in _KERNEL_SOURCES:
+        path = src / rel
+        index = list((path.parent / "__pycache__").glob(f"{path.stem}.*.nbi"))
+        if not index or max(p.stat().st_mtime for p in index) < path.stat().st_mtime:
+            return False
+    return True
+
+
+def _whole_suite(config) -> bool:
+    """The run is the whole suite: no paths, selection or collection-only run asked for."""
+    opt = config.option
+    return (
+        config.args_source == pytest.Config.ArgsSource.TESTPATHS
+        and not (opt.keyword or opt.markexpr or opt.collectonly or opt.deselect)
+        and not getattr(opt, "lf", False)
+    )
+
+
+def _start_jobs(config) -> None:
+    """In the main process, before the workers start: the background jobs of this run."""
+    jobs = ["mypy"]
+    workers = getattr(config.option, "numprocesses", None) or 0
+    if workers > 1 and not _kernels_cached():
+        jobs.append("kernels")  # else each worker compiles the same kernels
+    folder = Path(tempfile.mkdtemp(prefix="aeroride-test-jobs-"))
+    _folder.append(folder)
+    os.environ[_JOBS_DIR] = str(folder)  # the workers inherit it
+    for name in jobs:
+        (folder / f"{name}.started").touch()
+        _started[name] = subprocess.Popen(
+            [sys.executable, __file__, name, str(folder / f"{name}.json")],
+            cwd=ROOT,
+            stdin=subprocess.DEVNULL,
+        )
+
+
+def job_started(name: str) -> bool:
+    """Whether the main process started the background job ``name`` for this run."""
+    folder = os.environ.get(_JOBS_DIR)
+    return bool(folder) and (Path(folder) / f"{name}.started").exists()
+
+
+def background_job(name: str) -> dict | None:
+    """The result (``{"rc", "output"}``) of this run's background job ``name``, waiting for it
+    to finish; None when no such job was started (the caller runs the work itself)."""
+    if not job_started(name):
+        return None
+    folder = os.environ[_JOBS_DIR]
+    result = Path(folder) / f"{name}.json"
+    deadline = time.monotonic() + _JOB_TIMEOUT
+    while not result.exists():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"the background job {name!r} gave no result in {_JOB_TIMEOUT} s")
+        time.sleep(0.05)
+    return json.loads(result.read_text())
+
+
+def _compile_after_the_kernels_job() -> None:
+    """In a worker: the first numba compilation waits for the kernels' job, so that it loads
+    what the job compiled instead of compiling it again."""
+    if not job_started("kernels"):
+        return
+    try:
+        from numba.core.dispatcher import Dispatcher
+    except ImportError:
+        return
+    compile_for_args = Dispatcher._compile_for_args
+
+    def first(self, *args, **kwargs):
+        Dispatcher._compile_for_args = compile_for_args
+        background_job("kernels")
+        return compile_for_args(self, *args, **kwargs)
+
+    Dispatcher._compile_for_args = first
+
+
+def pytest_configure(config):
+    if hasattr(config, "workerinput"):  # a pytest-xdist worker
+        _compile_after_the_kernels_job()
+    elif _whole_suite(config):
+        _start_jobs(config)
+
+
+def pytest_unconfigure(config):
+    for proc in _started.values():
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+    _started.clear()
+    while _folder:
+        shutil.rmtree(_folder.pop(), ignore_errors=True)
+
+
+if __name__ == "__main__":  # python tests/conftest.py JOB RESULT: one background job
+    _write_job_result(sys.argv[1], Path(sys.argv[2]))

@@ -14,7 +14,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from aeroride.core.car import replace_path
 from aeroride.core.correlate import (
@@ -166,6 +165,8 @@ def test_confidence_half_width_is_the_t_interval():
     b = bin_ride_heights(v, h, confidence=0.95)
     s = h.std(axis=0, ddof=1)
     # reference: Student's t interval of the mean, t(0.975, n-1) s / sqrt(n)
+    from scipy import stats  # here: the only test of this file that needs it
+
     assert b.half_width[0] == pytest.approx(stats.t.ppf(0.975, n - 1) * s / math.sqrt(n))
     assert b.ride_height[0] == pytest.approx(h.mean(axis=0))
     assert b.speed == pytest.approx([30.0])

@@ -7,7 +7,6 @@ Sayers & Karamihas, The Little Book of Profiling, 1998), so a PSD is multiplied 
 
 import numpy as np
 import pytest
-from scipy.signal import welch
 
 from aeroride.core.enveloping import (
     ISO_8608_N_MAX,
@@ -91,6 +90,8 @@ def test_psd_of_a_filtered_random_profile_is_g_times_sinc_squared():
     rng = np.random.default_rng(2016)
     z = rng.normal(scale=s, size=2**21)
     length = 0.3
+    from scipy.signal import welch  # here: the only test of this file that needs it
+
     n, g = welch(moving_average(z, h, length), fs=1.0 / h, nperseg=1024)
     _, g_raw = welch(z, fs=1.0 / h, nperseg=1024)
     idx = np.flatnonzero((np.arange(n.size) >= 2) & (np.sinc(n * length) ** 2 > 0.05))

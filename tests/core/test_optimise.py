@@ -183,10 +183,16 @@ def _two_variable_problem(f3):
     )
 
 
+@pytest.fixture(scope="module")
+def two_variable_run(f3):
+    """One two-objective run (RHPI and stability), shared by the tests that read a run."""
+    return optimise(_two_variable_problem(f3), popsize=5, maxiter=4, seed=3)
+
+
 @pytest.mark.slow(3)
-def test_same_seed_same_answer_and_resume_replays(f3):
+def test_same_seed_same_answer_and_resume_replays(f3, two_variable_run):
     problem = _two_variable_problem(f3)
-    first = optimise(problem, popsize=5, maxiter=4, seed=3)
+    first = two_variable_run
     again = optimise(problem, popsize=5, maxiter=4, seed=3)
     assert [e.levels for e in again.history] == [e.levels for e in first.history]
     assert again.best == first.best and again.pareto == first.pareto
@@ -388,8 +394,8 @@ def test_pool_gives_the_in_process_results(f3):
     assert [e.error for e in pool] == [e.error for e in here] and here[3].error
 
 
-def test_front_and_knee_of_a_run_are_non_dominated(f3):
-    res = optimise(_two_variable_problem(f3), popsize=5, maxiter=3, seed=1)
+def test_front_and_knee_of_a_run_are_non_dominated(two_variable_run):
+    res = two_variable_run
     assert res.knee in res.pareto and res.best is not None
     f = np.array(
         [

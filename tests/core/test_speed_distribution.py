@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from aeroride.core.speed_distribution import (
     SpeedDistribution,
@@ -54,7 +53,7 @@ def test_it_has_more_entropy_than_a_beta_with_the_same_median():
     for a in (1.5, 2.0, 4.0):
         b = 1.0
         # beta(a, b) with its median at m, solved for b
-        from scipy import optimize
+        from scipy import optimize, stats  # here: the only test of this file that needs them
 
         b = optimize.brentq(lambda bb, a=a: stats.beta.median(a, bb) - m, 0.05, 100.0)
         h_beta = stats.beta(a, b, loc=lo, scale=hi - lo).entropy()

@@ -23,6 +23,7 @@ from aeroride.cli.main import main
 from aeroride.core import study as st
 from aeroride.core.stability import combined_index, stability_index
 from aeroride.io.carfile import car_from_dict, loads_car
+from aeroride.io.outputs import MANIFEST
 from aeroride.io.units import CarFileError
 from aeroride.io.variations import (
     BALANCE_SHIFT,
@@ -445,10 +446,8 @@ def test_progress_callback(car, circuits):
 @pytest.mark.slow(4)
 def test_cli_seed_preset_writes_everything(tmp_path, capsys):
     out = tmp_path / "study"
-    assert (
-        main(["study", "--preset", "seed", "--out", str(out), "--circuit", "1", "--circuit", "5"])
-        == 0
-    )
+    argv = ["study", "--preset", "seed", "--out", str(out), "--circuit", "1", "--circuit", "5"]
+    assert main(argv) == 0
     text = capsys.readouterr().out
     assert "soft suspension -20 %" in text and "Best per circuit" in text
     for name in (
@@ -487,6 +486,11 @@ def test_cli_seed_preset_writes_everything(tmp_path, capsys):
     )
     assert "stability_index" in rows[0] and "Aero-stability index S" in text
     assert not re.search(r"""(src|href)=["']?(https?:|//)""", page)  # self-contained
+    # a rerun without figures drops the old figures and the page, and keeps the user's files
+    (out / "keep.md").write_text("mine")
+    assert main([*argv, "--no-figures"]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted([MANIFEST, "keep.md", "study.csv", "study.json", "study_rms.csv"])
 
 
 def test_cli_vary_lhs_and_errors(tmp_path, capsys):

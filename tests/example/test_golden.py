@@ -56,13 +56,10 @@ def test_cli_json_matches_golden(tmp_path, capsys, argv, golden):
     _compare(json.loads(out.read_text()), json.loads((GOLDEN / golden).read_text()))
 
 
-@pytest.mark.slow(5)
-def test_study_and_report_match_golden(tmp_path, capsys):
+def test_study_matches_golden(tmp_path, capsys):
+    """The report's files are compared with ``report_files.txt`` in tests/figures/test_report.py,
+    on the report those tests build (the list does not depend on the speeds or circuits)."""
     main(["study", CAR, "--preset", "seed", "--no-figures", "--out", str(tmp_path / "study")])
+    capsys.readouterr()
     got = json.loads((tmp_path / "study" / "study.json").read_text())
     _compare(got, json.loads((GOLDEN / "study_seed_f3.json").read_text()))
-    main(["report", CAR, "--out", str(tmp_path / "report")])
-    capsys.readouterr()
-    files = sorted(p.name for p in (tmp_path / "report").iterdir())
-    want = (GOLDEN / "report_files.txt").read_text().split()
-    assert files == want

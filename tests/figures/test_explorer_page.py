@@ -8,10 +8,12 @@ against the model layer and against ``build_car`` + ``analyze`` of the same setu
 
 from __future__ import annotations
 
+import importlib.util
 import re
 import socket
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pytest
@@ -23,14 +25,14 @@ from aeroride.io import load_car
 from aeroride.io.circuits import seed_circuits
 from aeroride.io.variations import build_car, vary
 
-pytest.importorskip("bokeh", reason="the explorer needs Bokeh (the explore extra)")
+if importlib.util.find_spec("bokeh") is None:
+    pytest.skip("the explorer needs Bokeh (the explore extra)", allow_module_level=True)
 
-from bokeh.document import Document
-
-from aeroride.explore import server as srv
-from aeroride.explore.app import ExplorerPage, css_class
-from aeroride.explore.carfile_text import car_file_text
-from aeroride.explore.model import Context
+# Bokeh and the page are imported where they are used: collection (in every pytest-xdist worker)
+# stays free of them, and only the worker that runs these tests pays for the import
+if TYPE_CHECKING:
+    from aeroride.explore.app import ExplorerPage
+    from aeroride.explore.model import Context
 
 # the pre-retune example car, frozen (tests/data/golden): the values these tests were written on
 GOLDEN_CAR = Path(__file__).resolve().parents[1] / "data" / "golden" / "f3.toml"
@@ -38,11 +40,17 @@ GOLDEN_CAR = Path(__file__).resolve().parents[1] / "data" / "golden" / "f3.toml"
 
 @pytest.fixture(scope="module")
 def ctx() -> Context:
+    from aeroride.explore.model import Context
+
     return Context(load_car(GOLDEN_CAR))
 
 
 @pytest.fixture
 def page(ctx) -> ExplorerPage:
+    from bokeh.document import Document
+
+    from aeroride.explore.app import ExplorerPage
+
     return ExplorerPage(ctx, Document())
 
 
@@ -80,6 +88,8 @@ def test_a_slider_change_redraws_with_the_new_car(page):
     res = page.outcome.result
     np.testing.assert_allclose(page.mod_src.data["rms_r"], res.response.rms[:, 1])
     assert not np.allclose(page.mod_src.data["rms_r"], page.base_src.data["rms_r"])
+    from aeroride.explore.carfile_text import car_file_text
+
     text = page.toml_src.data["text"][0]
     assert text == car_file_text(page.ctx.car, page.outcome.variations, page.outcome.changes)
     assert 'spring_rate = "530 N/mm"' in text
@@ -137,6 +147,8 @@ def test_an_unexpected_failure_is_one_line_not_a_dead_page(page, monkeypatch):
 
 
 def test_css_classes_name_the_controls():
+    from aeroride.explore.app import css_class
+
     assert css_class("front.spring_rate") == "ctl-front-spring_rate"
     assert css_class("aero.scale") == "ctl-aero-scale"
 
@@ -184,6 +196,8 @@ def test_explore_bad_car_file_is_the_car_files_message(tmp_path, capsys):
     ],
 )
 def test_a_browser_is_opened_only_with_a_desktop(monkeypatch, platform, env, expected):
+    from aeroride.explore import server as srv
+
     monkeypatch.setattr(srv.sys, "platform", platform)
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)

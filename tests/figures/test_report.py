@@ -86,6 +86,13 @@ def test_every_report_file_is_written(built):
     assert [p.name for p in built.parent.iterdir()] == ["rep"]
 
 
+def test_report_files_match_golden(built):
+    """The report's files, as saved before the layout was restructured (tests/example/
+    test_golden.py holds the JSON comparisons): none added, renamed or dropped."""
+    want = (GOLDEN_CAR.parent / "report_files.txt").read_text().split()
+    assert sorted(p.name for p in built.iterdir()) == want
+
+
 def test_html_is_self_contained(built):
     text = (built / "report.html").read_text()
     parser = _Refs()

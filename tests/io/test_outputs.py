@@ -206,17 +206,6 @@ def test_rerun_removes_only_files_no_longer_written(res, tmp_path, monkeypatch):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["rep"]  # nothing left beside it
 
 
-def test_study_rerun_with_no_figures_drops_the_old_figures(tmp_path, capsys):
-    out = tmp_path / "study"
-    argv = ["study", "--vary", "rear.bump_stop_gap=8 mm", "--circuit", "1", "--out", str(out)]
-    assert main(argv) == 0
-    assert (out / "study.html").exists() and list(out.glob("*.png"))
-    (out / "keep.md").write_text("mine")
-    assert main([*argv, "--no-figures"]) == 0
-    names = sorted(p.name for p in out.iterdir())
-    assert names == sorted([MANIFEST, "keep.md", "study.csv", "study.json", "study_rms.csv"])
-
-
 def test_other_commands_output_is_refused_even_with_force(tmp_path):
     with OutputDir(tmp_path / "o", "study") as od:
         od.write("study.json", "{}")

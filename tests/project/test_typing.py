@@ -2,26 +2,23 @@
 
 Libraries that ship no type information (scipy, pandas, python-control, dask) are declared there
 as untyped, so their calls are not checked; everything of aeroride's is.
+
+mypy takes about 25 s of CPU without its cache (a fresh checkout), under 1 s with it. For the
+whole suite the main process starts it in the background before the workers collect
+(tests/conftest.py), and this test, run last, reads its result; a run of this file alone runs
+mypy here.
 """
 
 import importlib.util
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
+from conftest import background_job, run_job
 
-ROOT = Path(__file__).resolve().parents[2]
+BACKGROUND_JOB = "mypy"  # conftest.py: the job this file reads (and runs it last)
 
 
-@pytest.mark.slow(25)  # about 25 s without mypy's cache (a fresh clone), under 1 s with it
 def test_mypy_is_clean_on_src():
     if importlib.util.find_spec("mypy") is None:
         pytest.skip("mypy not installed (it comes with the test extra)")
-    out = subprocess.run(
-        [sys.executable, "-m", "mypy", "--config-file", str(ROOT / "pyproject.toml")],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-    )
-    assert out.returncode == 0, out.stdout + out.stderr
+    result = background_job(BACKGROUND_JOB) or run_job(BACKGROUND_JOB)
+    assert result["rc"] == 0, result["output"]

@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rig_cars import linear_variant
-from scipy import signal
 
 import aeroride as ar
 from aeroride.core import rig
@@ -135,6 +134,8 @@ def test_kerb_strike_matches_quarter_car_lsim(linear_car):
     b = np.array([[0], [0], [0], [kt / mw]])
     cc = np.array([[1, 0, 0, 0], [0, -kt, 0, 0]])
     d = np.array([[0], [kt]])
+    from scipy import signal  # here: the only test of this file that needs it
+
     _, y, _ = signal.lsim((a, b, cc, d), r.road[:, 0], r.time)
     body = r.state[:, 0] + car.a * r.state[:, 1]
     dfc = r.contact[:, 0] - r.equilibrium_contact[0]
