@@ -17,6 +17,7 @@ temporary directory.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import re
 import statistics
@@ -52,10 +53,11 @@ FLAGS = [
 LOCAL_HOSTS = {"127.0.0.1", "localhost"}
 LATENCY_BUDGET_MS = 200.0
 
-pytest.importorskip("bokeh", reason="the explorer needs Bokeh (the explore extra)")
-playwright_api = pytest.importorskip(
-    "playwright.sync_api", reason="Playwright for Python is not installed (test extra)"
-)
+# found, not imported: only the worker that runs these tests imports Playwright (the page)
+if importlib.util.find_spec("bokeh") is None:
+    pytest.skip("the explorer needs Bokeh (the explore extra)", allow_module_level=True)
+if importlib.util.find_spec("playwright") is None:
+    pytest.skip("Playwright for Python is not installed (test extra)", allow_module_level=True)
 CHROMIUM, _missing = ensure_chromium()
 if CHROMIUM is None:
     pytest.skip(_missing, allow_module_level=True)
@@ -113,7 +115,9 @@ def server():
 @pytest.fixture(scope="module")
 def page(server, tmp_path_factory):
     """The explorer's page in headless Chromium, with its console errors and requests kept."""
-    with playwright_api.sync_playwright() as p:
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), args=FLAGS, headless=True)
         context = browser.new_context(
             viewport={"width": 1680, "height": 1120}, accept_downloads=True

@@ -21,13 +21,14 @@ from scipy.interpolate import PchipInterpolator
 import aeroride as ar
 from aeroride.core import rig
 from aeroride.core.dampers import ClickDamper, DamperBranch, DynoTable, KneeDamper, LinearDamper
-from aeroride.core.rig import fast, rhs
+from aeroride.core.rig import fast, rhs  # noqa: F401 (fast: read by the skip condition)
 from tests.rig.rig_cars import hysteretic, linear_variant, with_dampers
 
 # the pre-retune example car, frozen (tests/data/golden): the values these tests were written on
 GOLDEN_CAR = Path(__file__).resolve().parents[1] / "data" / "golden" / "f3.toml"
 
-needs_numba = pytest.mark.skipif(not fast.available(), reason="numba is not installed")
+# a string condition: evaluated when a test runs, so collection does not import numba
+needs_numba = pytest.mark.skipif("not fast.available()", reason="numba is not installed")
 KPH = 1 / 3.6
 
 KNEE_F = KneeDamper(

@@ -21,7 +21,8 @@ from aeroride.errors import RigError
 KPH = 1 / 3.6
 V = 200 * KPH
 
-needs_numba = pytest.mark.skipif(not fast.available(), reason="numba is not installed")
+# a string condition: evaluated when a test runs, so collection does not import numba
+needs_numba = pytest.mark.skipif("not fast.available()", reason="numba is not installed")
 
 
 @pytest.fixture(scope="module")

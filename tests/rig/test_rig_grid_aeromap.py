@@ -29,7 +29,7 @@ from aeroride.core.linear import linearise
 from aeroride.core.model import aero_loads
 from aeroride.core.quasistatic import sweep
 from aeroride.core.response import delayed_sum, frf
-from aeroride.core.rig import fast, gridmap, rhs
+from aeroride.core.rig import fast, gridmap, rhs  # noqa: F401 (fast: the skip condition)
 from aeroride.core.rig.inputs import HarmonicInput
 from aeroride.errors import AeroRideWarning
 
@@ -122,7 +122,7 @@ def test_rig_equals_the_linear_model_on_a_grid_car_at_small_amplitude():
             assert np.all(np.abs(got / other - 1.0) > 0.02)
 
 
-@pytest.mark.skipif(not fast.available(), reason="numba not installed")
+@pytest.mark.skipif("not fast.available()", reason="numba not installed")  # checked at run time
 def test_compiled_and_python_paths_agree_on_grid_maps():
     car = _grid_car(scattered=True, extrapolation="clamp")  # thin-plate Cz, clamped balance
     inp = rig.road_input(ar.iso8608("C"), SPEED, car.wheelbase, duration=0.6, warmup=0.3,
