@@ -216,6 +216,18 @@ def pytest_collection_modifyitems(config, items):
     items.sort(key=lambda item: -cost[file_of(item)])
 
 
+def pytest_xdist_make_scheduler(config, log):
+    """Work stealing, unless ``--dist`` is given: a worker that runs out of tests takes half of
+    what the other still has queued. pytest-xdist's default (``load``) queues tests on a worker
+    in chunks, so that one worker could end the run alone on a dozen seconds of queued tests."""
+    args = config.invocation_params.args
+    if config.option.dist != "load" or any(a == "-d" or a.startswith("--dist") for a in args):
+        return None  # the scheduler asked for
+    from xdist.scheduler import WorkStealingScheduling
+
+    return WorkStealingScheduling(config, log)
+
+
 # --------------------------------------------------------------------------------------------
 # First-run costs, paid once per run and while the workers collect
 #
