@@ -1,4 +1,6 @@
-"""Shared fixtures: the built-in F3 example car and a small hand-built linear car.
+"""Shared fixtures: the built-in F3 example car and a small hand-built linear car; and how the
+suite runs: slow files first, work stealing between pytest-xdist workers, and the first-run costs
+(mypy's cache, numba's kernels) paid once per run in the background (the end of this file).
 
 The hand-built car is made directly from the dataclasses of :mod:`aeroride.core.car` (no loader):
 linear springs, no bump stops, constant Cz and aero balance unless told otherwise, so that every
