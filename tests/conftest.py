@@ -19,11 +19,18 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-import pytest
+# Bytecode caches: an environment with PYTHONDONTWRITEBYTECODE set (this machine's is) makes
+# every worker and every command-line subprocess of the suite compile the package and rewrite
+# the test modules from source on every run (about 7 CPU-s a run in the workers alone). The
+# suite writes them (into the git-ignored __pycache__ folders) for its own processes.
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 
-import aeroride as ar
-from aeroride.core.car import Aero, Axle, BumpStop, Car, Polynomial2, SpringElement
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import aeroride as ar  # noqa: E402
+from aeroride.core.car import Aero, Axle, BumpStop, Car, Polynomial2, SpringElement  # noqa: E402
 
 KPH = 1.0 / 3.6  # [m/s] per km/h
 
