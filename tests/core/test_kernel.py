@@ -10,7 +10,6 @@ a closed-form integral.
 import subprocess
 import sys
 
-import control
 import numpy as np
 import pytest
 
@@ -22,7 +21,7 @@ FREQ = np.linspace(0.1, 60.0, 1025)  # [Hz] the example's converged grid (2**10 
 BACKENDS = [
     "numpy",
     pytest.param(
-        "numba", marks=pytest.mark.skipif(K._numba_kernel() is None, reason="numba not installed")
+        "numba", marks=pytest.mark.skipif("K._numba_kernel() is None", reason="numba not installed")
     ),
 ]
 
@@ -58,6 +57,8 @@ def test_pair_kernel_equals_the_response_chain(example_linear, backend):
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("v_kph", [5, 100, 160, 230])
 def test_kernel_equals_python_control_with_the_delay_by_hand(example_linear, v_kph, backend):
+    import control  # python-control loads only for the tests that use it
+
     lin = example_linear
     i = int(np.flatnonzero(np.isclose(lin.speed_kph, v_kph))[0])
     road = ar.iso8608("C")

@@ -1,6 +1,5 @@
 """Contact-load frequency response and RMS by independent routes."""
 
-import control
 import numpy as np
 import pytest
 from conftest import KPH, make_car, no_aero
@@ -23,6 +22,8 @@ def _rel_err(actual, expected):
 
 @pytest.mark.parametrize("v_kph", [5, 100, 160, 230])
 def test_frf_equals_python_control_with_the_delay_by_hand(example_linear, v_kph):
+    import control  # python-control loads only for the tests that use it
+
     lin = example_linear
     i = int(np.flatnonzero(np.isclose(lin.speed_kph, v_kph))[0])
     omega = 2 * np.pi * FREQ
@@ -37,6 +38,8 @@ def test_frf_equals_python_control_with_the_delay_by_hand(example_linear, v_kph)
 
 
 def test_response_grid_frf_equals_python_control(example_response):
+    import control  # python-control loads only for the tests that use it
+
     resp = example_response
     i = int(np.argmax(resp.speed_kph >= 200))
     omega = 2 * np.pi * resp.freq
