@@ -64,7 +64,8 @@ _TRAVEL, _DEFLECTION = slice(0, 2), slice(4, 6)  # rows of MOTION_OUTPUTS, front
 
 @dataclass(frozen=True)
 class RideHeightStats:
-    """Dynamic ride height above the road at each axle. Arrays (n, 2): speed, axle (front, rear).
+    """Dynamic ride height above the road at each axle. Arrays (n, 2): speed, axle (front, rear);
+    for the full car (n, 4): speed, corner (FL, FR, RL, RR), named by ``names``.
 
     Values are NaN where the response is not ``valid`` (unstable, on the ground, or an
     equivalent linearisation that did not converge).
@@ -78,6 +79,7 @@ class RideHeightStats:
     valid: np.ndarray  # bool (n,) the response's valid speeds
     grid_change: float  # [-] largest relative RMS change from every other grid point to all
     linearisation: str = "tangent"  # the model the statistics come from, for messages
+    names: tuple[str, ...] = AXLES  # the columns: the axles, or the full car's corners
 
     @property
     def speed_kph(self) -> np.ndarray:
@@ -86,16 +88,21 @@ class RideHeightStats:
 
     @property
     def min_ride_height(self) -> np.ndarray:
-        """The "3-sigma" minimum ride height [m] (n, 2): mean minus ``SIGMA_MARGIN`` RMS."""
+        """The "3-sigma" minimum ride height [m] (n, k): mean minus ``SIGMA_MARGIN`` RMS."""
         return self.mean - SIGMA_MARGIN * self.rms
 
     @property
     def warnings(self) -> tuple[str, ...]:
-        """One warning per axle where P(ground contact) exceeds ``GROUND_CONTACT_WARNING``."""
+        """One warning per axle (corner) where P(ground contact) exceeds
+        ``GROUND_CONTACT_WARNING``."""
         what = f"{self.linearisation} model"
         return tuple(
             ground_contact_warnings(
-                self.speed_kph, self.ground_contact_probability, self.ground_clearance, what
+                self.speed_kph,
+                self.ground_contact_probability,
+                self.ground_clearance,
+                what,
+                names=self.names,
             )
         )
 

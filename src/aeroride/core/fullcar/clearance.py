@@ -25,13 +25,11 @@ directly; with point contact the kernel's sums are used (:class:`OutputSums`).
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 
 import numpy as np
 
 from aeroride.core import checks
-from aeroride.core.clearance import SIGMA_MARGIN, contact_probability, ground_contact_warnings
-from aeroride.core.conventions import to_kph
+from aeroride.core.clearance import RideHeightStats, contact_probability, ground_contact_warnings
 from aeroride.core.fullcar.car import CORNERS
 from aeroride.core.fullcar.linear import FullLinearModel
 from aeroride.core.fullcar.response import (
@@ -56,41 +54,9 @@ __all__ = [
 _BLOCK_VALUES = 1_000_000  # speed-frequency values of the direct route's FRF held at once
 
 
-@dataclass(frozen=True)
-class FullRideHeightStats:
-    """Dynamic ride height above the road at each corner. Arrays (n, 4): speed, corner
-    (FL, FR, RL, RR). Values are NaN where the response is not ``valid``."""
-
-    speed: np.ndarray  # [m/s] (n,)
-    mean: np.ndarray  # [m] (n, 4) the quasi-static ride height at the corners
-    rms: np.ndarray  # [m] (n, 4) RMS of the ride height above the road about the mean
-    ground_clearance: float  # [m] ride height at which the plank/skids touch the road
-    ground_contact_probability: np.ndarray  # [-] (n, 4) Gaussian P(ride height < clearance)
-    valid: np.ndarray  # bool (n,) the response's valid speeds
-    grid_change: float  # [-] largest relative RMS change from every other grid point to all
-    linearisation: str = "tangent"  # the model the statistics come from, for messages
-
-    @property
-    def speed_kph(self) -> np.ndarray:
-        """Speeds [km/h] (n,), for display."""
-        return np.asarray(to_kph(self.speed))
-
-    @property
-    def min_ride_height(self) -> np.ndarray:
-        """The "3-sigma" minimum ride height [m] (n, 4): mean minus ``SIGMA_MARGIN`` RMS."""
-        return self.mean - SIGMA_MARGIN * self.rms
-
-    @property
-    def warnings(self) -> tuple[str, ...]:
-        """One warning per corner where P(ground contact) exceeds 1 % (the half car's rule)."""
-        return tuple(
-            corner_ground_contact_warnings(
-                self.speed_kph,
-                self.ground_contact_probability,
-                self.ground_clearance,
-                f"{self.linearisation} model",
-            )
-        )
+FullRideHeightStats = RideHeightStats
+"""The full car's ride-height statistics: the half car's class with the four corners as its
+columns (``names=CORNERS``), arrays (n, 4)."""
 
 
 def corner_ground_contact_warnings(speed_kph, probability, clearance: float, what: str):
@@ -241,6 +207,7 @@ def full_ride_height_statistics(result) -> FullRideHeightStats:
         valid=valid,
         grid_change=change,
         linearisation=getattr(result, "linearisation", "tangent"),
+        names=CORNERS,
     )
 
 
