@@ -439,8 +439,9 @@ WROTE_NAMES = 6  # files a "Wrote ..." line names before it counts the rest
 
 def wrote_line(names: Iterable[str], out) -> str:
     """The one "Wrote ..." line of a command that writes a folder: ``"Wrote a.json, b.csv to
-    DIR"``, the first :data:`WROTE_NAMES` names and a count of the rest for a long list."""
-    names = [printable(str(n)) for n in names]
+    DIR"``, the first :data:`WROTE_NAMES` names and a count of the rest for a long list; hidden
+    files (the folder's ``.aeroride-manifest.json``) are not listed."""
+    names = [printable(str(n)) for n in names if not str(n).startswith(".")]
     shown = ", ".join(names[:WROTE_NAMES])
     if len(names) > WROTE_NAMES:
         shown += f" and {len(names) - WROTE_NAMES} more files"
