@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Literal, Protocol
 
 import numpy as np
+import scipy.fft
 from scipy.interpolate import CubicSpline
 
 from aeroride.core.enveloping import contact_filter_gain
@@ -174,41 +175,115 @@ class HarmonicInput(RigInput):
         return float(np.sqrt(0.5 * np.sum(np.abs(self.coef) ** 2)))
 
     def _periodic(self, t: np.ndarray, coef: np.ndarray) -> np.ndarray:
-        """Re sum_k coef_k exp(j w_k t) at the times t (any)."""
+        """Re sum_k coef_k exp(j w_k t) at any times t: an 8-times oversampled periodic cubic
+        spline of one period (the times off a grid of a whole number of samples per period)."""
         t = np.asarray(t, dtype=float)
         if t.size == 0:
             return np.zeros(0)
-        kmax = int(self.k.max())
-        dt = np.diff(t)
-        if t.size > 2 and np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
-            m_float = self.period / dt[0]
-            m = round(m_float)
-            if abs(m_float - m) < 1e-6 and m > 2 * kmax:
-                # one period on this grid, phase-shifted to start at t[0], then tiled
-                c = coef * np.exp(1j * 2 * np.pi * self.k * t[0] / self.period)
-                return np.resize(_one_period(self.k, c, m), t.size)  # tiled
-        m = int(2 ** math.ceil(math.log2(max(16 * kmax, 64))))
+        m = int(2 ** math.ceil(math.log2(max(16 * int(self.k.max()), 64))))
         one = _one_period(self.k, coef, m)
         tg = np.linspace(0.0, self.period, m + 1)
         spline = CubicSpline(tg, np.append(one, one[0]), bc_type="periodic")
         return spline(np.mod(t, self.period))
 
+    def _axle_coef(self, i: int, shift: float) -> np.ndarray:
+        """The harmonics of axle i (0 front, 1 rear) [m]: the contact filter's gain and the
+        delay ``shift`` [s] as a phase."""
+        c = self.coef if self.contact_gain is None else self.coef * self.contact_gain[:, i]
+        return c * np.exp(-1j * (2 * np.pi * self.k / self.period) * shift) if shift else c
+
+    def _samples_per_period(self, t: np.ndarray) -> int | None:
+        """m when t is a uniform grid (rtol 1e-9) of a whole number m > 2 k_max of samples
+        per period, else None (checked once per call)."""
+        dt = _grid_step(t)
+        if dt is None:
+            return None
+        m_float = self.period / dt
+        m = round(m_float)
+        return m if abs(m_float - m) < 1e-6 and m > 2 * int(self.k.max()) else None
+
+    def _grid_rows(self, t0: float, dt: float, m: int) -> np.ndarray:
+        """One period (4, m) on the grid t0 + i*dt: front and rear heights, then their rates.
+
+        One batch of inverse real FFTs; the rear is the front rolled by d samples when the
+        delay is a whole number d of samples and both axles see the same harmonics."""
+        w_rad = 2 * np.pi * self.k / self.period
+        start = np.exp(1j * 2 * np.pi * self.k * t0 / self.period)  # the grid starts at t0
+        kk = self.k.astype(int)
+        d = self.delay / dt
+        same = self.contact_gain is None or np.array_equal(*self.contact_gain.T)
+        whole = same and abs(d - round(d)) <= 1e-12 * max(1.0, abs(d))
+        axles = (0,) if whole else (0, 1)
+        spec = np.zeros((2 * len(axles), int(kk.max()) + 1), dtype=complex)
+        for j, i in enumerate(axles):
+            c = self._axle_coef(i, (0.0, self.delay)[i])
+            np.add.at(spec[j], kk, c * start)
+            np.add.at(spec[len(axles) + j], kk, (1j * w_rad * c) * start)
+        rows = scipy.fft.irfft(spec, n=m, axis=-1) * (0.5 * m)
+        if whole:  # u_r(t_i) = u_f(t_i - d dt) = u_f(t_{i-d}) on the periodic grid
+            back = np.roll(rows, round(d), axis=-1)
+            return np.stack([rows[0], back[0], rows[1], back[1]])
+        return rows
+
+    def _sample_grid(self, t: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`sample` on a uniform grid of m samples per period: one period by inverse
+        FFT, tiled, the fade applied where it is not 1 (its first rows)."""
+        n = t.size
+        rows = self._grid_rows(float(t[0]), float(t[1] - t[0]), m)
+        out = np.empty((4, n))
+        filled = min(n, m)
+        out[:, :filled] = rows[:, :filled]
+        while filled < n:  # periodic: copy what is there (a whole number of periods)
+            c = min(filled, n - filled)
+            out[:, filled : filled + c] = out[:, :c]
+            filled += c
+        t_lo, t_hi = -self.warmup, -0.5 * self.warmup
+        if t_hi > t_lo:
+            for i, shift in enumerate((0.0, self.delay)):
+                # w = 1 and dw = 0 exactly from t - shift >= t_hi on: only the rows before
+                last = n if t[1] < t[0] else min(n, int(np.searchsorted(t, t_hi + shift)) + 2)
+                w, dw = _fade(t[:last] - shift, t_lo, t_hi)
+                u = out[i, :last].copy()
+                out[i, :last] = w * u
+                out[2 + i, :last] = w * out[2 + i, :last] + dw * u
+        return out[:2].T, out[2:].T
+
     def sample(self, t):
+        """Front and rear heights and rates (len(t), 2) each [m, m/s] at the times t [s].
+
+        Exact on a uniform grid of a whole number of samples per period (the rig's half-step
+        grid): one period of the four signals by one batch of inverse real FFTs, tiled, the
+        arrays column-major (each axle's column contiguous). Elsewhere the periodic spline of
+        :meth:`_periodic` per axle."""
         t = np.asarray(t, dtype=float)
+        m = self._samples_per_period(t) if t.ndim == 1 else None
+        if m is not None:
+            return self._sample_grid(t, m)
         w_rad = 2 * np.pi * self.k / self.period
         t0, t1 = -self.warmup, -0.5 * self.warmup
         out_u = np.empty((t.size, 2))
         out_du = np.empty((t.size, 2))
         for i, shift in enumerate((0.0, self.delay)):
-            c = self.coef if self.contact_gain is None else self.coef * self.contact_gain[:, i]
-            c = c * np.exp(-1j * w_rad * shift) if shift else c
-            # sample at t (the grid) with the delay folded into the phases: exact on the grid
+            c = self._axle_coef(i, shift)
             u = self._periodic(t, c)
             du = self._periodic(t, 1j * w_rad * c)
             w, dw = _fade(t - shift, t0, t1)
             out_u[:, i] = w * u
             out_du[:, i] = w * du + dw * u
         return out_u, out_du
+
+
+def _grid_step(t: np.ndarray) -> float | None:
+    """The spacing [s] of t when t is a uniform grid of more than two times (every step within
+    1e-9 of the first, relative), else None."""
+    if t.size <= 2:
+        return None
+    d = np.diff(t)
+    d0 = float(d[0])
+    tol = 1e-9 * abs(d0)
+    if d0 == 0.0 or not (d.max() - d0 <= tol and d0 - d.min() <= tol):
+        return None
+    return d0
 
 
 def _harmonic_amplitudes(psd, df, rng, amplitudes: Amplitudes):
