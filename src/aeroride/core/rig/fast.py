@@ -4,8 +4,10 @@ Nothing is written twice: :func:`kernels` hands ``rhs.bump_forces``, ``rhs.eleme
 (damper curves and hysteresis loops), ``rhs.loads``,
 ``rhs.accelerations`` and ``rhs.rk4_run`` to numba (``register_jitable``: callable from
 compiled code, unchanged in Python) and compiles the entry points with ``njit(cache=True)``:
-one run, many runs in parallel over the runs (``prange``), and the loads at the output
-samples. numba is optional (``pip install aeroride[fast]``): it is imported only when a rig
+one run and the loads at the output samples without reference counting (``_nrt=False``: they
+allocate nothing; twice as fast, the same bits), and many runs in parallel over the runs
+(``prange``). The single-run entry points carry a hash of ``rhs.py`` (numba's cache watches the
+file of the function it compiled only, and not its options). numba is optional (``pip install aeroride[fast]``): it is imported only when a rig
 run asks for it; without it :func:`kernels` returns None and the rig integrates in the
 interpreter with the same functions.
 
@@ -71,13 +73,40 @@ def _build(numba) -> Kernels:
         rhs.loads,
         rhs.accelerations,
         rhs.rk4_run,
+        rhs.sample_loads,
     ):
         register_jitable(fn)
     rhs.prange = numba.prange  # range in the interpreter too; parallel loop when compiled
-    run_one = numba.njit(cache=True, nogil=True)(rhs.rk4_run)
-    run_many = numba.njit(cache=True, parallel=True)(rhs.rk4_runs)
-    loads = numba.njit(cache=True, nogil=True)(rhs.sample_loads)
-    return Kernels(run_one=run_one, run_many=run_many, loads=loads)
+    stamp = _source_stamp(rhs)  # in the closures: numba keys its cache on their contents too
+    step, many, sample = rhs.rk4_run, rhs.rk4_runs, rhs.sample_loads
+
+    def run_one(p, bump, run, x0, uf, ur, duf, dur, h, n_steps, every, out):
+        if stamp == "":
+            return -1
+        return step(p, bump, run, x0, uf, ur, duf, dur, h, n_steps, every, out)
+
+    def loads(p, bump, run, x, uf, ur, duf, dur, out):
+        if stamp == "":
+            return
+        sample(p, bump, run, x, uf, ur, duf, dur, out)
+
+    # no reference counting (_nrt=False) in the single-run kernels: they allocate nothing, and
+    # the counts of the arrays handed from function to function cost a share of the run time
+    flat: dict[str, Any] = {"cache": True, "nogil": True, "_nrt": False}
+    return Kernels(
+        run_one=numba.njit(**flat)(run_one),
+        run_many=numba.njit(cache=True, parallel=True)(many),
+        loads=numba.njit(**flat)(loads),
+    )
+
+
+def _source_stamp(module) -> str:
+    """A hash of the right-hand side's source and of the compile options: the entry points are
+    defined here, and numba's cache watches their file only (and not the options)."""
+    import hashlib
+    import inspect
+
+    return hashlib.sha256((inspect.getsource(module) + "nrt-off").encode()).hexdigest()
 
 
 def kernels() -> Kernels | None:
