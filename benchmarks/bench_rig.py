@@ -8,6 +8,10 @@
    output at 1 kHz: the RK4 alone (input sampled beforehand; wall and CPU time) and the whole
    ``simulate`` call, compiled and in the
    interpreter, in rig-seconds per wall-second, and their ratio (goal: >= 2 000 compiled).
+   Then the new route against the old one in the same process, interleaved, best of N on the
+   CPU clock: the road synthesis (one batch of inverse FFTs against eight FFTs and four grid
+   checks, :class:`OldSampling`), the compiled RK4 and loads without reference counting
+   against the same functions compiled with it, and the whole ``simulate`` call of both.
 3. A batch: N runs of the road at speeds 100-230 km/h (own seeds), whole ``simulate_batch``
    calls: compiled run after run, compiled in parallel over the runs (``parallel=True``,
    ``prange``), and the interpreter.
@@ -27,6 +31,8 @@ import subprocess
 import sys
 import tempfile
 import time
+import warnings
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -37,7 +43,9 @@ from aeroride.core import rig
 from aeroride.core.model import equations_of_motion
 from aeroride.core.rig import fast, rhs
 from aeroride.core.rig import simulation as sim
+from aeroride.core.rig.inputs import HarmonicInput, _fade
 from aeroride.core.rig.rhs import make_rhs, run_constants
+from aeroride.errors import AeroRideWarning
 
 _CHILD = """
 import time
@@ -86,6 +94,71 @@ def _best(fn, repeat: int):
     return best, out, cpu
 
 
+def _old_periodic(inp: HarmonicInput, t: np.ndarray, coef: np.ndarray) -> np.ndarray:
+    """The road synthesis before this route (a reference copy): per signal a grid check and one
+    inverse FFT of one period, phase-shifted to t[0] and tiled (else a periodic spline)."""
+    kmax = int(inp.k.max())
+    dt = np.diff(t)
+    if t.size > 2 and np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
+        m_float = inp.period / dt[0]
+        m = round(m_float)
+        if abs(m_float - m) < 1e-6 and m > 2 * kmax:
+            c = coef * np.exp(1j * 2 * np.pi * inp.k * t[0] / inp.period)
+            spec = np.zeros(m // 2 + 1, dtype=complex)
+            np.add.at(spec, inp.k.astype(int), c)
+            return np.resize(np.fft.irfft(spec, n=m) * (0.5 * m), t.size)
+    return inp._periodic(t, coef)
+
+
+@dataclass(frozen=True, eq=False)
+class OldSampling(HarmonicInput):
+    """A :class:`HarmonicInput` sampled as before: each axle's heights and rates by their own
+    grid check and inverse FFT (eight FFTs and four checks for the full car's two tracks)."""
+
+    def sample(self, t):
+        t = np.asarray(t, dtype=float)
+        w_rad = 2 * np.pi * self.k / self.period
+        t0, t1 = -self.warmup, -0.5 * self.warmup
+        out_u, out_du = np.empty((t.size, 2)), np.empty((t.size, 2))
+        for i, shift in enumerate((0.0, self.delay)):
+            c = self.coef if self.contact_gain is None else self.coef * self.contact_gain[:, i]
+            c = c * np.exp(-1j * w_rad * shift) if shift else c
+            u, du = _old_periodic(self, t, c), _old_periodic(self, t, 1j * w_rad * c)
+            w, dw = _fade(t - shift, t0, t1)
+            out_u[:, i], out_du[:, i] = w * u, w * du + dw * u
+        return out_u, out_du
+
+
+def old_sampling(inp: HarmonicInput) -> OldSampling:
+    """The same input with the old sampling."""
+    return OldSampling(**{f.name: getattr(inp, f.name) for f in fields(HarmonicInput)})
+
+
+def counted_kernels(k: fast.Kernels) -> fast.Kernels:
+    """The single-run kernels compiled as before, with numba's reference counting (not cached:
+    numba's cache does not tell the options apart)."""
+    import numba
+
+    opts = {"nogil": True}
+    return fast.Kernels(
+        run_one=numba.njit(**opts)(rhs.rk4_run),
+        run_many=k.run_many,
+        loads=numba.njit(**opts)(rhs.sample_loads),
+    )
+
+
+def interleaved(fns: dict, repeat: int) -> dict:
+    """{name: (best wall [s], best CPU [s])}: the functions called in turn, best of repeats."""
+    best = {name: [np.inf, np.inf] for name in fns}
+    for _ in range(repeat):
+        for name, fn in fns.items():
+            t0, c0 = time.perf_counter(), time.process_time()
+            fn()
+            b = best[name]
+            b[0], b[1] = min(b[0], time.perf_counter() - t0), min(b[1], time.process_time() - c0)
+    return {name: tuple(b) for name, b in best.items()}
+
+
 def one_run(car, v: float, duration: float, repeat: int) -> None:
     inp = rig.road_input(ar.iso8608("C"), v, car.wheelbase, duration=duration, seed=1)
     x0 = rig.equilibrium_state(car, v)[None]
@@ -120,6 +193,52 @@ def one_run(car, v: float, duration: float, repeat: int) -> None:
         f"{whole['interpreter'] / whole['compiled']:.0f}x; largest state difference {diff:.1e}"
     )
     print(f"  goal >= 2000 rig-s/wall-s for the RK4: {'met' if rate >= 2000 else 'NOT met'}")
+    new_vs_old(car, v, inp, samples, args, rig_s, repeat)
+
+
+def new_vs_old(car, v, inp, samples, args, rig_s, repeat: int) -> None:
+    """The new route against the old one, interleaved in this process (CPU clock)."""
+    old_inp = old_sampling(inp)
+    n_warm, n = sim._steps(inp, 1e-3, 1)
+    t = sim._half_grid(n_warm, n, 1e-3)
+    (u_new, du_new), (u_old, du_old) = inp.sample(t), old_inp.sample(t)
+    scale = np.abs(u_old).max(), np.abs(du_old).max()
+    diff = max(np.abs(u_new - u_old).max() / scale[0], np.abs(du_new - du_old).max() / scale[1])
+    k = fast.kernels()
+    counted = counted_kernels(k)
+    sim._integrate_compiled(counted, *args)  # compile
+    same = np.array_equal(sim._integrate_compiled(counted, *args)[0],
+                          sim._integrate_compiled(k, *args)[0], equal_nan=True)  # fmt: skip
+
+    def whole_old():
+        fast._CACHE["k"] = counted
+        try:
+            return rig.simulate(car, v, old_inp)
+        finally:
+            fast._CACHE["k"] = k
+
+    fns = {
+        "synthesis new": lambda: inp.sample(t),
+        "synthesis old": lambda: old_inp.sample(t),
+        "RK4 new (no ref. counts)": lambda: sim._integrate_compiled(k, *args),
+        "RK4 old (ref. counts)": lambda: sim._integrate_compiled(counted, *args),
+        "whole simulate() new": lambda: rig.simulate(car, v, inp),
+        "whole simulate() old": whole_old,
+    }
+    res = interleaved(fns, repeat)
+    print(f"  new route against the old one, interleaved, best of {repeat} (load "
+          f"{os.getloadavg()[0]:.2f}):")  # fmt: skip
+    for name, (w, cpu) in res.items():
+        print(f"    {name:26s} {1e3 * w:7.2f} ms wall {1e3 * cpu:7.2f} ms CPU -> "
+              f"{rig_s / w:6.0f} rig-s/wall-s {rig_s / cpu:6.0f} per CPU-s")  # fmt: skip
+    pairs = (("synthesis", "synthesis"), ("RK4", "RK4"), ("whole simulate()", "whole simulate()"))
+    for what, key in pairs:
+        a, b = (
+            next(v for n, v in res.items() if n.startswith(f"{key} {w}")) for w in ("new", "old")
+        )
+        print(f"    {what}: old / new CPU time {b[1] / a[1]:.2f}x")
+    print(f"    synthesis new - old: {diff:.1e} of the largest value; RK4 states without and "
+          f"with reference counts {'bit-identical' if same else 'DIFFERENT'}")  # fmt: skip
 
 
 def batch(car, n: int, duration: float) -> None:
@@ -196,6 +315,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="10 s run, smaller batch")
     ap.add_argument("--solve-ivp", action="store_true", help="also scipy's solve_ivp, 10 s")
     args = ap.parse_args()
+    warnings.simplefilter("ignore", AeroRideWarning)  # the aeromap range, run after run
     if not fast.available():
         sys.exit("numba is not installed (pip install 'aeroride[fast]'): nothing to compare")
     (i1, c1, b1), (i2, c2, b2) = compile_times()
