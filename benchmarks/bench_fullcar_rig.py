@@ -9,6 +9,9 @@
    the RK4 alone (posts sampled beforehand; wall and CPU time) and the whole ``rig_run``,
    compiled and in the interpreter, in rig-seconds per wall-second, and their ratio (goal:
    >= 1 000 rig-s per wall-second compiled).
+   Then the whole ``rig_run`` with the road synthesis of before (:class:`bench_rig.OldSampling`:
+   eight FFTs and four grid checks) against today's (one batch of inverse FFTs per track),
+   interleaved in this process, best of N on the CPU clock, and the synthesis alone.
 3. Batches: the rig test's stepped sines (four patterns at twelve frequencies, one batch of 48
    runs) and eight set-ups (front spring rates 80-120 %) on the road, ``rig_runs`` one run after
    the other and on a thread per core.
@@ -21,6 +24,7 @@ printed, since the machine may be shared.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import subprocess
 import sys
@@ -122,6 +126,38 @@ def one_run(full, duration: float, repeat: int) -> None:
               f"{rig_s / cpu:.0f} per CPU-s)")  # fmt: skip
 
 
+def new_vs_old(full, duration: float, repeat: int) -> None:
+    """The whole rig_run with the old road synthesis against the new, interleaved (CPU clock)."""
+    from bench_rig import interleaved, old_sampling
+
+    inp = road_tracks(full, ar.iso8608("C"), V, duration=duration, seed=1)
+    old = dataclasses.replace(inp, left=old_sampling(inp.left), right=old_sampling(inp.right))
+    n_out, every, h = sim._steps(inp.warmup + inp.duration, 1e-3, 1, sim.MAX_STEP)
+    t = 0.5 * h * np.arange(2 * n_out * every + 1) - inp.warmup
+    a, b = inp.posts(t), old.posts(t)
+    diff = (np.abs(a - b).max(axis=0) / np.abs(b).max(axis=0)).max()
+    ra, rb = rig_run(full, V, inp), rig_run(full, V, old)
+    same = np.abs(ra.sim.q - rb.sim.q).max() / np.abs(rb.sim.q).max()
+    rig_s = n_out * every * h
+    fns = {
+        "posts new": lambda: inp.posts(t),
+        "posts old": lambda: old.posts(t),
+        "whole rig_run() new": lambda: rig_run(full, V, inp),
+        "whole rig_run() old": lambda: rig_run(full, V, old),
+    }
+    res = interleaved(fns, repeat)
+    print(f"  new road synthesis against the old, interleaved, best of {repeat} (load "
+          f"{load():.2f}):")  # fmt: skip
+    for name, (w, cpu) in res.items():
+        print(f"    {name:20s} {1e3 * w:7.2f} ms wall {1e3 * cpu:7.2f} ms CPU -> "
+              f"{rig_s / w:6.0f} rig-s/wall-s {rig_s / cpu:6.0f} per CPU-s")  # fmt: skip
+    for what in ("posts", "whole rig_run()"):
+        print(f"    {what}: old / new CPU time "
+              f"{res[f'{what} old'][1] / res[f'{what} new'][1]:.2f}x")  # fmt: skip
+    print(f"    posts new - old: {diff:.1e} of the largest value per post; states of the two "
+          f"runs {same:.1e} of the largest")  # fmt: skip
+
+
 def load() -> float:
     return os.getloadavg()[0]
 
@@ -163,6 +199,7 @@ def main() -> None:
     full = load_full_car()
     rig_run(full, V, road_tracks(full, ar.iso8608("C"), V, duration=0.1, warmup=0.0))  # compile
     one_run(full, 10.0 if args.quick else 60.0, 3 if args.quick else 7)
+    new_vs_old(full, 10.0 if args.quick else 60.0, 5 if args.quick else 9)
     batches(full, 4 if args.quick else 8, 5.0 if args.quick else 20.0)
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
