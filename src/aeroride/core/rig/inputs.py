@@ -202,11 +202,12 @@ class HarmonicInput(RigInput):
         m = round(m_float)
         return m if abs(m_float - m) < 1e-6 and m > 2 * int(self.k.max()) else None
 
-    def _grid_rows(self, t0: float, dt: float, m: int) -> np.ndarray:
-        """One period (4, m) on the grid t0 + i*dt: front and rear heights, then their rates.
+    def _grid_rows(self, t0: float, dt: float, m: int) -> list[np.ndarray]:
+        """One period (m,) each on the grid t0 + i*dt: front and rear heights, then their rates.
 
-        One batch of inverse real FFTs; the rear is the front rolled by d samples when the
-        delay is a whole number d of samples and both axles see the same harmonics."""
+        An inverse real FFT per signal (scipy's, one row at a time: faster than numpy's and
+        than its own batch of rows); the rear is the front rolled by d samples when the delay
+        is a whole number d of samples and both axles see the same harmonics."""
         w_rad = 2 * np.pi * self.k / self.period
         start = np.exp(1j * 2 * np.pi * self.k * t0 / self.period)  # the grid starts at t0
         kk = self.k.astype(int)
@@ -219,10 +220,11 @@ class HarmonicInput(RigInput):
             c = self._axle_coef(i, (0.0, self.delay)[i])
             np.add.at(spec[j], kk, c * start)
             np.add.at(spec[len(axles) + j], kk, (1j * w_rad * c) * start)
-        rows = scipy.fft.irfft(spec, n=m, axis=-1) * (0.5 * m)
+        # Re sum_k c_k exp(j 2 pi k i / m) = irfft(c / 2) without the 1/m ("forward" norm)
+        rows = [scipy.fft.irfft(0.5 * row, n=m, norm="forward") for row in spec]
         if whole:  # u_r(t_i) = u_f(t_i - d dt) = u_f(t_{i-d}) on the periodic grid
-            back = np.roll(rows, round(d), axis=-1)
-            return np.stack([rows[0], back[0], rows[1], back[1]])
+            back = [np.roll(row, round(d)) for row in rows]
+            return [rows[0], back[0], rows[1], back[1]]
         return rows
 
     def _sample_grid(self, t: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
@@ -232,7 +234,8 @@ class HarmonicInput(RigInput):
         rows = self._grid_rows(float(t[0]), float(t[1] - t[0]), m)
         out = np.empty((4, n))
         filled = min(n, m)
-        out[:, :filled] = rows[:, :filled]
+        for r, row in enumerate(rows):
+            out[r, :filled] = row[:filled]
         while filled < n:  # periodic: copy what is there (a whole number of periods)
             c = min(filled, n - filled)
             out[:, filled : filled + c] = out[:, :c]
