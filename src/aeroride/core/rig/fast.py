@@ -6,14 +6,14 @@ Nothing is written twice: :func:`kernels` hands ``rhs.bump_forces``, ``rhs.eleme
 compiled code, unchanged in Python) and compiles the entry points with ``njit(cache=True)``:
 one run and the loads at the output samples without reference counting (``_nrt=False``: they
 allocate nothing; twice as fast, the same bits), and many runs in parallel over the runs
-(``prange``). The single-run entry points carry a hash of ``rhs.py`` (numba's cache watches the
-file of the function it compiled only, and not its options). numba is optional (``pip install aeroride[fast]``): it is imported only when a rig
-run asks for it; without it :func:`kernels` returns None and the rig integrates in the
-interpreter with the same functions.
+(``prange``). The single-run entry points carry a hash of ``rhs.py``: numba's cache watches
+the file of the function it compiled only, and not its options. numba is optional (``pip
+install aeroride[fast]``): it is imported only when a rig run asks for it; without it
+:func:`kernels` returns None and the rig integrates in the interpreter with the same functions.
 
-The first call compiles (a few seconds) and writes numba's cache next to ``rhs.py``; later
-processes load it (well under a second). ``AERORIDE_NO_NUMBA=1`` in the environment turns the
-compiled path off (the same switch as the contact-load kernel's, see
+The first call compiles (a few seconds) and writes numba's cache next to ``rhs.py`` and this
+file; later processes load it (well under a second). ``AERORIDE_NO_NUMBA=1`` in the
+environment turns the compiled path off (the same switch as the contact-load kernel's, see
 :func:`aeroride.core._kernel.numba_switched_off`; the older ``AERORIDE_KERNEL=numpy`` too).
 """
 
