@@ -176,21 +176,23 @@ def one_run(car, v: float, duration: float, repeat: int) -> None:
         "interpreter": _best(lambda: sim._integrate_python(*args), 1),
     }
     whole = {
-        "compiled": _best(lambda: rig.simulate(car, v, inp, compiled=True), repeat)[0],
-        "interpreter": _best(lambda: rig.simulate(car, v, inp, compiled=False), 1)[0],
+        "compiled": _best(lambda: rig.simulate(car, v, inp, compiled=True), repeat)[::2],
+        "interpreter": _best(lambda: rig.simulate(car, v, inp, compiled=False), 1)[::2],
     }
     for name, (w, _, cpu) in kernel.items():
+        ww, wc = whole[name]  # rig-s with the warm-up, as the RK4's
         print(
             f"  {name:11s} RK4 {w:7.3f} s -> {rig_s / w:7.0f} rig-s/wall-s ({rig_s / cpu:5.0f} "
-            f"per CPU-s); whole simulate() {whole[name]:6.3f} s -> "
-            f"{duration / whole[name]:6.0f} rig-s/wall-s"
+            f"per CPU-s); whole simulate() {ww:6.3f} s -> {rig_s / ww:6.0f} rig-s/wall-s "
+            f"({rig_s / wc:5.0f} per CPU-s)"
         )
     ratio = kernel["interpreter"][0] / kernel["compiled"][0]
     diff = np.abs(kernel["compiled"][1][0] - kernel["interpreter"][1][0]).max()
     rate = rig_s / kernel["compiled"][0]
     print(
         f"  ratio compiled / interpreter: RK4 {ratio:.0f}x, whole call "
-        f"{whole['interpreter'] / whole['compiled']:.0f}x; largest state difference {diff:.1e}"
+        f"{whole['interpreter'][0] / whole['compiled'][0]:.0f}x; largest state difference "
+        f"{diff:.1e}"
     )
     print(f"  goal >= 2000 rig-s/wall-s for the RK4: {'met' if rate >= 2000 else 'NOT met'}")
     new_vs_old(car, v, inp, samples, args, rig_s, repeat)
