@@ -135,9 +135,12 @@ class HarmonicInput(RigInput):
 
     ``u_f(t) = w(t) * Re sum_k c_k exp(j 2 pi k t / P)`` with w a raised-cosine fade-in over the
     first half of the warm-up; the rear sees the same road a wheelbase later,
-    ``u_r(t) = u_f(t - delay)`` (the fade included), with delay = L/V. Sampling is exact: an
-    inverse FFT of one period when P is a whole number of samples, otherwise an 8-times
-    oversampled periodic cubic spline (relative error below 1e-6 in the 60 Hz band).
+    ``u_r(t) = u_f(t - delay)`` (the fade included), with delay = L/V. Sampling is exact on a
+    uniform grid of a whole number of samples per period (the rig's half-step grid, checked
+    once per call): one period of the front and rear heights and rates by an inverse real FFT
+    each (the rear rolled from the front when the delay is a whole number of samples), tiled,
+    the fade applied on its rows only. Elsewhere an 8-times oversampled periodic cubic spline
+    (relative error below 1e-6 in the 60 Hz band).
     """
 
     k: np.ndarray  # [-] harmonic numbers (integers > 0)
