@@ -18,7 +18,7 @@ from typing import Literal
 import numpy as np
 
 from aeroride.core import checks
-from aeroride.core._kernel import road_factors
+from aeroride.core._kernel import PairForm, road_factors
 from aeroride.core.cache import DerivedCache
 from aeroride.core.car import Car
 from aeroride.core.clearance import RideHeightStats, ride_height_statistics
@@ -1007,27 +1007,20 @@ def _kernel_sums(lin: LinearModel, cm, dm, specs):
     :func:`aeroride.core.response.motion_kernel_sums`); ``rest`` (n,) marks the speeds the
     kernel does not take (their sums are NaN).
     """
-    from aeroride.core._kernel import PairForm, backend_in_use, fused_sums, pair_form
-    from aeroride.core.response import contact_gains, well_conditioned
+    from aeroride.core._kernel import _compiled_pairs, backend_in_use, fused_sums
+    from aeroride.core.response import contact_gains
 
     if backend_in_use() != "numba" or contact_gains(lin, specs[0][0][:1]) is not None:
         return None
-    lam, vec = lin.eig
-    n = lam.shape[0]
-    ok = well_conditioned(vec)
-    rows = np.flatnonzero(ok)
-    vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8 modes, 2)
-    res = (cm[ok] @ vec[ok]).transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]
-    pf = pair_form(lam[ok], res.reshape(-1, 8, 2 * cm.shape[1]))  # every pair of rows at once
-    good = pf.ok
-    sel = rows[good]
+    n = lin.A.shape[0]
+    got = _compiled_pairs(lin, np.ascontiguousarray(cm))
+    sel, pf = got if got is not None else _numpy_pairs(lin, cm)
+    dm = dm[sel]
     out = []
     for k, (freq, weights, scale, shape) in enumerate(specs):
         cut = slice(4 * k, 4 * k + 4)
-        pairs = PairForm(
-            pf.p[good], pf.q[good], pf.a[good][..., cut], pf.b[good][..., cut], good[good]
-        )
-        d = dm[ok][good][:, 2 * k : 2 * k + 2]
+        pairs = PairForm(pf.p, pf.q, pf.a[..., cut], pf.b[..., cut], pf.ok)
+        d = dm[:, 2 * k : 2 * k + 2]
         shp = shape if shape.shape[0] == 1 else shape[sel]
         sums = np.full((n, weights.shape[0], 2), np.nan)
         sums[sel] = fused_sums(
@@ -1037,6 +1030,21 @@ def _kernel_sums(lin: LinearModel, cm, dm, specs):
     done = np.zeros(n, dtype=bool)
     done[sel] = True
     return out, ~done
+
+
+def _numpy_pairs(lin: LinearModel, cm):
+    """The speeds the kernel takes and the pole pairs of the output rows ``cm`` in numpy (the
+    route where the compiled pass does not apply: a batch with a singular eigenvector matrix)."""
+    from aeroride.core._kernel import pair_form
+    from aeroride.core.response import well_conditioned
+
+    lam, vec = lin.eig
+    ok = well_conditioned(vec)
+    vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8 modes, 2)
+    res = (cm[ok] @ vec[ok]).transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]
+    pf = pair_form(lam[ok], res.reshape(-1, lam.shape[1], 2 * cm.shape[1]))
+    g = pf.ok
+    return np.flatnonzero(ok)[g], PairForm(pf.p[g], pf.q[g], pf.a[g], pf.b[g], pf.ok[g])
 
 
 def _equivalent_result(sw, rates, mean, stats, rows, fp) -> EquivalentResult:
