@@ -36,6 +36,7 @@ __all__ = [
     "pair_form",
     "prefer",
     "road_factors",
+    "row_pair_sums",
     "variance_sums",
 ]
 
@@ -406,6 +407,45 @@ def _sums_loops(omega, p, q, a, b, d, e, tau, scale, shape, weights):
     return out
 
 
+def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, out):
+    """:func:`_sums_loops` of R pairs of output rows on one grid, into ``out`` (m, R, nw, 2).
+
+    ``a``, ``b`` (m, P, 4R) and ``d`` (m, 4R) hold the pairs of rows side by side (entries
+    ``4*r + 2*out + in``); the delay of each speed is computed once for all of them. Each pair
+    of rows takes the same operations as :func:`_sums_loops` (the same result), without the
+    feedthrough rate term (``e = 0``)."""
+    m, npair = p.shape
+    nf = omega.size
+    uniform = nf > 1
+    if uniform:
+        step = (omega[nf - 1] - omega[0]) / (nf - 1)
+        for k in range(1, nf):
+            if abs((omega[k] - omega[k - 1]) - step) > 1e-9 * abs(step):
+                uniform = False
+    acc = np.empty((8, nf))
+    er = np.empty(nf)
+    ei = np.empty(nf)
+    psd = np.empty((2, nf))
+    e = np.zeros(4)
+    for i in range(m):
+        if scale[i] == 0.0:
+            out[i] = 0.0
+            continue
+        _nb_delay_row(omega, tau[i], uniform, er, ei)
+        row = 0 if shape.shape[0] == 1 else i
+        for r in range(out.shape[1]):
+            ar, br = a[i, :, 4 * r : 4 * r + 4], b[i, :, 4 * r : 4 * r + 4]
+            dr = d[i, 4 * r : 4 * r + 4]
+            if npair == 4:
+                _nb_psd_row4(omega, p[i], q[i], ar, br, dr, e, er, ei, scale[i], shape[row], psd)
+            else:
+                acc[:, :] = 0.0
+                for j in range(npair):
+                    _nb_accumulate_pair(omega, p[i, j], q[i, j], ar[j], br[j], acc)
+                _nb_psd_row(omega, acc, dr, e, er, ei, scale[i], shape[row], psd)
+            _nb_weigh_row(psd, weights, out[i, r])
+
+
 # the compiled kernel calls these names; until numba compiles them they are the plain functions
 # (so ``_sums_loops`` also runs, slowly, as Python)
 _nb_delay_row = _delay_row
@@ -446,6 +486,7 @@ def _numba_kernel():
                 cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"}
             )(_weigh_row)
             _COMPILED["kernel"] = jit(_sums_loops)
+            _COMPILED["rows"] = jit(_rows_loops)
             g["_nb_root_order"], g["_nb_residue_row"] = jit(_root_order), jit(_residue_row)
             _COMPILED["pairs"] = jit(_pair_rows)
     return _COMPILED["kernel"]
@@ -553,6 +594,47 @@ def fused_sums(
     if backend_in_use(backend) == "numba":
         return _numba_kernel()(*args)
     return _sums_numpy(*args)
+
+
+def row_pair_sums(freq, pairs: PairForm, d, tau, scale, shape, weights) -> np.ndarray:
+    """:func:`fused_sums` of R pairs of output rows at once: ``(m, R, n_weights, 2)`` [N^2].
+
+    ``pairs.a``, ``pairs.b`` (m, P, 4R) and ``d`` (m, 2R, 2) hold the R pairs of rows in order
+    (the layout of :func:`_compiled_pairs` for 2R rows), without the feedthrough rate term.
+    Pair r of the result equals ``fused_sums`` of the entries ``4r .. 4r + 3`` and the rows
+    ``2r, 2r + 1`` of ``d``; the compiled kernel computes the delay of a speed once for all of
+    them (numba, else the numpy route of :func:`fused_sums` pair by pair).
+    """
+    m = pairs.p.shape[0]
+    n_rows = pairs.a.shape[2] // 4
+    weights = np.ascontiguousarray(np.atleast_2d(weights), dtype=float)
+    d = np.reshape(d, (m, 4 * n_rows))
+    out = np.zeros((m, n_rows, weights.shape[0], 2))
+    if m == 0:
+        return out
+    if backend_in_use() != "numba":
+        for r in range(n_rows):
+            cut = slice(4 * r, 4 * r + 4)
+            sub = PairForm(pairs.p, pairs.q, pairs.a[..., cut], pairs.b[..., cut], pairs.ok)
+            dr = d[:, cut].reshape(m, 2, 2)
+            out[:, r] = fused_sums(freq, sub, dr, np.zeros_like(dr), tau, scale, shape, weights)
+        return out
+    if weights.shape[1] != np.size(freq) or shape.shape[-1] != np.size(freq):
+        raise ValueError("row_pair_sums: weights and road shape need one column per frequency")
+    _COMPILED["rows"](
+        2.0 * np.pi * np.asarray(freq, dtype=float),
+        np.ascontiguousarray(pairs.p, dtype=float),
+        np.ascontiguousarray(pairs.q, dtype=float),
+        np.ascontiguousarray(pairs.a, dtype=complex),
+        np.ascontiguousarray(pairs.b, dtype=complex),
+        np.ascontiguousarray(d, dtype=float),
+        np.ascontiguousarray(tau, dtype=float),
+        np.ascontiguousarray(scale, dtype=float),
+        np.ascontiguousarray(np.atleast_2d(shape), dtype=float),
+        weights,
+        out,
+    )
+    return out
 
 
 def _root_order(lam_n, order):

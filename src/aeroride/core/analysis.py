@@ -947,6 +947,9 @@ class _MotionGrid:
         for f, w in ((freq, simpson_weights(freq)), ride_height_grid(freq)):
             scale, shape = road_factors(road, f, speed)
             self.grids.append((f, w, scale, shape))
+        # the motion rows' weights: Simpson's, and times w^2 for the rates; the ride heights'
+        (f, w, *_), (_, w_rh, *_) = self.grids
+        self._weights = (np.stack([w, w * (2 * np.pi * f) ** 2]), w_rh[None])
         self._spectra: list | None = None
 
     def _numpy(self, lin, index) -> np.ndarray:
@@ -964,12 +967,9 @@ class _MotionGrid:
     def rms(self, lin, index) -> np.ndarray:
         (cm, dm, _), (cm_rh, dm_rh, _) = _motion_rows(lin), _ride_height_rows(lin)
         specs = []
-        for (f, w, scale, shape), wide, pairs in zip(
-            self.grids, (True, False), (2, 2), strict=True
-        ):
-            weights = np.stack([w, w * (2 * np.pi * f) ** 2]) if wide else w[None]
+        for (f, _, scale, shape), weights in zip(self.grids, self._weights, strict=True):
             shp = shape if shape.shape[0] == 1 else shape[index]
-            specs += [(f, weights, scale[index], shp)] * pairs
+            specs.append((f, weights, scale[index], shp))
         got = _kernel_sums(
             lin, np.concatenate([cm, cm_rh], axis=1), np.concatenate([dm, dm_rh], axis=1), specs
         )
@@ -977,13 +977,9 @@ class _MotionGrid:
             var = self._numpy(lin, index)
             var[lin.eig[0].real.max(axis=1) >= 0.0] = np.nan
             return np.sqrt(np.maximum(var, 0.0))
-        sums, rest = got
+        (motion, heights), rest = got
         var = np.concatenate(
-            [
-                np.concatenate([x.reshape(index.size, -1) for x in sums[:2]], axis=1),
-                np.concatenate([x.reshape(index.size, -1) for x in sums[2:]], axis=1)[:, :3],
-            ],
-            axis=1,
+            [motion.reshape(index.size, -1), heights.reshape(index.size, -1)[:, :3]], axis=1
         )
         if rest.any():
             var[rest] = self._numpy(lin.rows(np.flatnonzero(rest)), index[rest])
@@ -1001,13 +997,14 @@ def _motion_rows(lin: LinearModel):
 def _kernel_sums(lin: LinearModel, cm, dm, specs):
     """Weighted sums of the PSDs of output rows ``cm x + dm u``, in pairs, by the fused kernel.
 
-    ``specs[k] = (freq, weights (n_weights, f), scale, shape)`` is the grid of pair k (rows
-    ``2k, 2k + 1``). Returns ``(sums, rest)``, ``sums[k]`` of shape (n, n_weights, 2), or None
-    (no numba, or per-axle contact filters, as
+    ``specs[g] = (freq, weights (n_weights, f), scale, shape)`` is the grid of the rows
+    ``4g .. 4g + 3`` (two pairs of rows). Returns ``(sums, rest)``, ``sums[g]`` of shape
+    (n, 2 pairs, n_weights, 2), or None (no numba, or per-axle contact filters, as
     :func:`aeroride.core.response.motion_kernel_sums`); ``rest`` (n,) marks the speeds the
-    kernel does not take (their sums are NaN).
+    kernel does not take (their sums are NaN). One compiled call per grid
+    (:func:`aeroride.core._kernel.row_pair_sums`).
     """
-    from aeroride.core._kernel import _compiled_pairs, backend_in_use, fused_sums
+    from aeroride.core._kernel import _compiled_pairs, backend_in_use, row_pair_sums
     from aeroride.core.response import contact_gains
 
     if backend_in_use() != "numba" or contact_gains(lin, specs[0][0][:1]) is not None:
@@ -1017,14 +1014,13 @@ def _kernel_sums(lin: LinearModel, cm, dm, specs):
     sel, pf = got if got is not None else _numpy_pairs(lin, cm)
     dm = dm[sel]
     out = []
-    for k, (freq, weights, scale, shape) in enumerate(specs):
-        cut = slice(4 * k, 4 * k + 4)
+    for g, (freq, weights, scale, shape) in enumerate(specs):
+        cut = slice(8 * g, 8 * g + 8)
         pairs = PairForm(pf.p, pf.q, pf.a[..., cut], pf.b[..., cut], pf.ok)
-        d = dm[:, 2 * k : 2 * k + 2]
         shp = shape if shape.shape[0] == 1 else shape[sel]
-        sums = np.full((n, weights.shape[0], 2), np.nan)
-        sums[sel] = fused_sums(
-            freq, pairs, d, np.zeros_like(d), lin.tau[sel], scale[sel], shp, weights
+        sums = np.full((n, 2, weights.shape[0], 2), np.nan)
+        sums[sel] = row_pair_sums(
+            freq, pairs, dm[:, 4 * g : 4 * g + 4], lin.tau[sel], scale[sel], shp, weights
         )
         out.append(sums)
     done = np.zeros(n, dtype=bool)
