@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
@@ -540,6 +541,12 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
     order = _aero_order(car)
     mu = mean["guess"][rows]
     m_start = mean["m"][rows]
+    state = (mu, m_start.copy(), st, s_load, p0, sw.contact_load[rows], sw.ride_height[rows])
+    state += (level == 0, damper_mean, qs, kt, h0, cov)
+    fast = _mean_compiled(car, state, MEAN_ATOL if final else MEAN_STEP_LOOSE)
+    if fast is not None:
+        mu, step, fs, ks, load, m, h, cz, slope = fast
+        return _store_mean(mean, rows, mu, step, h, load, qs, cz, slope, m, s_load, ks)
     step = np.zeros_like(mu)
     for _ in range(MEAN_MAX_ITER):
         mu = mu - step
@@ -559,11 +566,62 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
         largest = np.abs(step).max()
         if largest <= MEAN_ATOL or (not final and largest <= MEAN_STEP_LOOSE):
             break
+    return _store_mean(mean, rows, mu, step, h, load, qs, cz, slope, m, s_load, ks)
+
+
+def _store_mean(mean, rows, mu, step, h, load, qs, cz, slope, m, s_load, ks):
+    """Write the mean state of the speeds ``rows`` to ``mean``; :func:`_solve_mean`'s return."""
     mean["guess"][rows] = mu - step
     mean["mu"][rows], mean["h"][rows], mean["load"][rows] = mu, h, load
     mean["aero"][rows], mean["slope"][rows] = qs[:, None] * cz, qs[:, None, None] * slope
     mean["m"][rows], mean["s_load"][rows] = m, s_load
     return ks, m, s_load
+
+
+def _mean_compiled(car: Car, state: tuple, tol: float):
+    """:func:`_solve_mean`'s Newton iteration compiled (numba), or None where it does not apply
+    (no numba, a spring closure other than the Gaussian, an aeromap that is not the seed's
+    polynomial or is held at its range) or hands over to the numpy loop (a tyre whose unclipped
+    mean load goes negative, a non-finite step): ``(mu, step, fs, ks, load, m, h, cz, slope)``
+    of the same iteration, the same arithmetic to rounding (tested)."""
+    from aeroride.core import equivalent as eqm
+
+    newton = eqm.compiled_mean_newton()
+    if newton is None or _aero_order(car) != 3 or _aero_bounds(car) is not None:
+        return None
+    springs = (car.front.springs, car.rear.springs)
+    stops = any(e.bump_stop is not None for axle in springs for e in axle)
+    if eqm.SPRING_CLOSURE != "gaussian" and stops:
+        return None
+    a = car.aero
+    second = a.balance if a.balance is not None else a.pitch_moment
+    refs = np.array([a.ride_height_reference_front, a.ride_height_reference_rear])
+    nodes, weights = eqm._hermite_2d(3)
+    aero = (a.downforce.as_array(), second.as_array(), a.balance is not None, refs, nodes, weights)
+    args = tuple(np.ascontiguousarray(x) for x in state)
+    n = args[0].shape[0]
+    out = (*(np.empty((n, 2)) for _ in range(8)), np.empty((n, 2, 2)))
+    if not newton(args, _spring_curves(springs), aero, tol, MEAN_MAX_ITER, out):
+        return None
+    return out
+
+
+@lru_cache(maxsize=32)
+def _spring_curves(springs: tuple) -> tuple:
+    """The axles' spring + bump-stop curves (mid curves of loops) flattened for the compiled
+    mean-state Newton: breaks, coefficients, their offsets per curve and the curve's axle."""
+    from aeroride.core.equivalent import _element_curve
+
+    curves = [(i, _element_curve(e, True)) for i, axle in enumerate(springs) for e in axle]
+    b_off = np.cumsum([0] + [c.breaks.__len__() for _, c in curves])
+    p_off = np.cumsum([0] + [len(c.breaks) + 1 for _, c in curves])
+    return (
+        np.concatenate([np.asarray(c.breaks, dtype=float) for _, c in curves]),
+        np.ascontiguousarray(np.concatenate([c.coefficients for _, c in curves])),
+        b_off.astype(np.int64),
+        p_off.astype(np.int64),
+        np.array([i for i, _ in curves], dtype=np.int64),
+    )
 
 
 def _aero_order(car: Car) -> int:

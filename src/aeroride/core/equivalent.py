@@ -22,6 +22,7 @@ the result has their broadcast shape. See ``docs/dampers-and-equivalent-linearis
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -71,10 +72,13 @@ def _standardise(bound: np.ndarray, mu: np.ndarray, sigma: np.ndarray) -> np.nda
 
 
 def _as_mu_sigma(mu, sigma) -> tuple[np.ndarray, np.ndarray]:
-    mu, sigma = np.broadcast_arrays(np.asarray(mu, dtype=float), np.asarray(sigma, dtype=float))
-    if not (np.all(np.isfinite(mu)) and np.all(np.isfinite(sigma))):
+    mu = np.asarray(mu, dtype=float)
+    sigma = np.asarray(sigma, dtype=float)
+    if mu.shape != sigma.shape:
+        mu, sigma = np.broadcast_arrays(mu, sigma)
+    if not (np.isfinite(mu).all() and np.isfinite(sigma).all()):
         raise InputError("Gaussian linearisation: mean and standard deviation must be finite")
-    if np.any(sigma < 0.0):
+    if (sigma < 0.0).any():
         raise InputError("Gaussian linearisation: the standard deviation must not be negative")
     return mu, sigma
 
@@ -273,7 +277,25 @@ class PiecewisePolynomial:
         return self._gaussian(mu, sigma)
 
     def _gaussian(self, mu: np.ndarray, sigma: np.ndarray) -> GaussianLinearisation:
-        """:meth:`gaussian` of checked, broadcast arrays."""
+        """:meth:`gaussian` of checked, broadcast arrays (compiled with numba, else numpy)."""
+        compiled = _compiled_gaussian()
+        if compiled is None:
+            return self._gaussian_numpy(mu, sigma)
+        mu_b, sigma_b = np.broadcast_arrays(mu, sigma)
+        mean = np.empty(mu_b.shape)
+        rate = np.empty(mu_b.shape)
+        compiled(
+            self._b,
+            self._c,
+            np.ascontiguousarray(mu_b, dtype=float).reshape(-1),
+            np.ascontiguousarray(sigma_b, dtype=float).reshape(-1),
+            mean.reshape(-1),
+            rate.reshape(-1),
+        )
+        return GaussianLinearisation(mean, rate)
+
+    def _gaussian_numpy(self, mu: np.ndarray, sigma: np.ndarray) -> GaussianLinearisation:
+        """:meth:`_gaussian` in numpy (the compiled loop's reference)."""
         m = np.stack(self._moments(mu[..., None], sigma[..., None]))  # (4, ..., pieces)
         c = self._c
         mean = np.einsum("j...p,pj->...", m, c)
@@ -310,6 +332,249 @@ class PiecewisePolynomial:
         if np.any(np.abs(left - right) > 1e-9 * scale):
             i = int(np.argmax(np.abs(left - right)))
             raise InputError(f"piecewise curve: jumps at x = {b[i]:.6g}; it must be continuous")
+
+
+def _ndtr_scalar(x: float) -> float:
+    """The standard normal CDF as cephes' ndtr computes it (erf near zero, erfc in the tails)."""
+    z = x * 0.7071067811865476
+    if abs(z) < 0.7071067811865476:
+        return 0.5 + 0.5 * math.erf(z)
+    y = 0.5 * math.erfc(abs(z))
+    return 1.0 - y if z > 0 else y
+
+
+def _curve_moments(b, c, m0, s):
+    """E[F] and E[F'] of the piecewise cubic (breaks ``b``, coefficients ``c`` (pieces, 4))
+    over ``N(m0, s^2)``: the recursion of :meth:`PiecewisePolynomial._moments` for one value."""
+    nb = b.size
+    s2 = s * s
+    c_lo, p_lo = 0.0, 0.0
+    f_sum, r_sum = 0.0, 0.0
+    for piece in range(nb + 1):
+        anchor = b[0] if piece == 0 else b[piece - 1]
+        if piece < nb:
+            d = b[piece] - m0
+            if s > 0.0:
+                z = d / s
+                c_hi = _nb_ndtr(z)
+                p_hi = s * math.exp(-0.5 * z * z) / _SQRT2PI
+            else:
+                c_hi = 1.0 if d > 0.0 else (0.0 if d < 0.0 else 0.5)
+                p_hi = 0.0
+            y_hi = b[piece] - anchor
+        else:
+            c_hi, p_hi, y_hi = 1.0, 0.0, 0.0
+        y_lo = 0.0 if piece == 0 else b[piece - 1] - anchor
+        m = m0 - anchor
+        m_0 = c_hi - c_lo
+        m_1 = m * m_0 - (p_hi - p_lo)
+        m_2 = m * m_1 + s2 * m_0 - (y_hi * p_hi - y_lo * p_lo)
+        m_3 = m * m_2 + 2.0 * s2 * m_1 - (y_hi * y_hi * p_hi - y_lo * y_lo * p_lo)
+        cp = c[piece]
+        f_sum += m_0 * cp[0] + m_1 * cp[1] + m_2 * cp[2] + m_3 * cp[3]
+        r_sum += m_0 * cp[1] + 2.0 * m_1 * cp[2] + 3.0 * m_2 * cp[3]
+        c_lo, p_lo = c_hi, p_hi
+    return f_sum, r_sum
+
+
+def _gaussian_loops(b, c, mu, sigma, mean, rate):
+    """:func:`_curve_moments` of every ``mu[i], sigma[i]`` into ``mean``, ``rate``."""
+    for i in range(mu.size):
+        mean[i], rate[i] = _nb_curve_moments(b, c, mu[i], sigma[i])
+
+
+_nb_ndtr = _ndtr_scalar  # the compiled ones once numba compiles
+_nb_curve_moments = _curve_moments
+_COMPILED: dict = {}
+
+
+def _compiled_gaussian():
+    """The compiled :func:`_gaussian_loops`, or None (no numba, or the numpy backend chosen:
+    :func:`aeroride.core._kernel.backend_in_use`); numba imported and compiled on first use."""
+    from aeroride.core._kernel import backend_in_use
+
+    if backend_in_use() != "numba":
+        return None
+    if "gaussian" not in _COMPILED:
+        import numba
+
+        jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+        g = globals()
+        g["_nb_ndtr"] = jit(_ndtr_scalar)
+        g["_nb_curve_moments"] = jit(_curve_moments)
+        _COMPILED["gaussian"] = jit(_gaussian_loops)
+        g["_nb_unclipped"] = jit(_unclipped_rows)
+        g["_nb_poly2"] = jit(_poly2)
+        g["_nb_aero_point"] = jit(_aero_point)
+        g["_nb_aero_mean"] = jit(_aero_mean)
+        g["_nb_row_loads"] = jit(_row_loads)
+        g["_nb_row_step"] = jit(_row_step)
+        _COMPILED["mean"] = jit(_mean_newton_loops)
+    return _COMPILED["gaussian"]
+
+
+def _unclipped_rows(target, s, z, rtol):
+    """:func:`tyre_unclipped_load` of the flat arrays ``target``, ``s`` from ``z`` (the start's
+    ``m/s``), in place of ``z`` (then ``m``), with its stopping rule over all of them. Returns
+    False where the numpy route must take over: a step into ``z < 0`` (there ``log psi`` needs
+    Mills' ratio, which the compiled code does not carry), or no convergence in 60 steps."""
+    n = z.size
+    log_r = np.empty(n)
+    for i in range(n):
+        log_r[i] = math.log(target[i] / (s[i] if s[i] > 0.0 else 1.0))
+    for _ in range(60):
+        done = True
+        for i in range(n):
+            if z[i] < 0.0:
+                return False
+            cdf = _nb_ndtr(z[i])
+            psi = z[i] * cdf + math.exp(-0.5 * z[i] * z[i]) / _SQRT2PI
+            direct = math.log(psi)
+            step = (direct - log_r[i]) / (cdf / math.exp(direct)) if s[i] > 0.0 else 0.0
+            z[i] = z[i] - step
+            if not abs(step) * s[i] <= rtol * (target[i] + abs(z[i]) * s[i]):
+                done = False
+        if done:
+            for i in range(n):
+                z[i] = z[i] * s[i] if s[i] > 0.0 else target[i]
+            return True
+    return False
+
+
+def _poly2(c, x, y):
+    """Value and gradient of a :class:`aeroride.core.car.Polynomial2` (``c = as_array()``)."""
+    value = c[0] + c[1] * x + c[2] * y + c[3] * x**2 + c[4] * y**2 + c[5] * x * y
+    return value, c[1] + 2.0 * c[3] * x + c[5] * y, c[2] + 2.0 * c[4] * y + c[5] * x
+
+
+def _aero_point(cz_c, second, balance, hf, hr, out):
+    """``Aero.axle_coefficients`` of polynomial maps at one point, into ``out`` (6,): czf, czr,
+    dczf/dhf, dczf/dhr, dczr/dhf, dczr/dhr (``hf``, ``hr``: deviations from the reference)."""
+    cz, cz_f, cz_r = _nb_poly2(cz_c, hf, hr)
+    v, v_f, v_r = _nb_poly2(second, hf, hr)
+    if balance:
+        czf, d0, d1 = v * cz, v_f * cz + v * cz_f, v_r * cz + v * cz_r
+    else:
+        czf, d0, d1 = cz - v, cz_f - v_f, cz_r - v_r
+    out[0], out[1], out[2], out[3] = czf, cz - czf, d0, d1
+    out[4], out[5] = cz_f - d0, cz_r - d1
+
+
+def _aero_mean(cz_c, second, balance, ref, h, cov, z, w, e):
+    """:func:`aero_expectation` of one speed (no bounds, no Hessian) into ``e`` (6,)."""
+    s1 = math.sqrt(max(cov[0, 0], 0.0))
+    s2 = math.sqrt(max(cov[1, 1], 0.0))
+    rho = cov[0, 1] / (s1 * s2) if s1 * s2 > 0 else 0.0
+    rho = min(max(rho, -1.0), 1.0)
+    c2 = math.sqrt(1.0 - rho**2)
+    e[:] = 0.0
+    v = np.empty(6)
+    for k in range(w.size):
+        hf = h[0] + s1 * z[k, 0]
+        hr = h[1] + s2 * (rho * z[k, 0] + c2 * z[k, 1])
+        _nb_aero_point(cz_c, second, balance, hf - ref[0], hr - ref[1], v)
+        for j in range(6):
+            e[j] += v[j] * w[k]
+
+
+def _row_loads(i, state, curves, out, zt):
+    """One speed's step of the mean travels, spring + bump-stop means and rates and contact
+    loads (:func:`_mean_newton_loops`); the start of its tyre solve into ``zt``."""
+    _, m_start, st, s_load, p0, load_qs, _, fixed, damper_mean = state[:9]
+    cb, cc, b_off, p_off, axle_of = curves
+    o_mu, step, fs, ks, load = out[:5]
+    for a in range(2):
+        o_mu[i, a] = o_mu[i, a] - step[i, a]
+        fs[i, a], ks[i, a] = 0.0, 0.0
+    for c in range(axle_of.size):
+        a = axle_of[c]
+        f1, r1 = _nb_curve_moments(
+            cb[b_off[c] : b_off[c + 1]], cc[p_off[c] : p_off[c + 1]], o_mu[i, a], st[i, a]
+        )
+        fs[i, a] += f1
+        ks[i, a] += r1
+    for a in range(2):
+        if fixed[i]:
+            load[i, a] = load_qs[i, a]
+        else:
+            load[i, a] = max(p0[i, a] + fs[i, a] + damper_mean[i, a], 1e-6 * p0[i, a])
+        sl = s_load[i, a]
+        zt[2 * i + a] = min(m_start[i, a], load[i, a]) / (sl if sl > 0.0 else 1.0)
+    return load[i, 0] > 0.0 and load[i, 1] > 0.0
+
+
+def _row_step(i, state, aero, out, zt, e):
+    """One speed's mean ride heights, aero expectations and Newton step (LU with partial
+    pivoting, as LAPACK's gesv) from its solved tyre loads ``zt``; False if not finite."""
+    _, m_start, _, s_load, p0, _, h_qs, fixed, damper_mean, qs, kt, h0, cov = state
+    cz_c, second, balance, ref, gz, gw = aero
+    o_mu, step, fs, ks, _, m, h, cz, slope = out
+    dh = np.empty(2)
+    for a in range(2):
+        m[i, a] = zt[2 * i + a]
+        m_start[i, a] = m[i, a]
+        sl = s_load[i, a]
+        contact = _nb_ndtr(m[i, a] / sl) if sl > 0 else 1.0
+        h[i, a] = h_qs[i, a] if fixed[i] else h0[a] - o_mu[i, a] - (m[i, a] - p0[i, a]) / kt[a]
+        dh[a] = -(1.0 + ks[i, a] / (kt[a] * max(contact, 1e-12)))
+    _nb_aero_mean(cz_c, second, balance, ref, h[i], cov[i], gz, gw, e)
+    cz[i, 0], cz[i, 1] = e[0], e[1]
+    slope[i, 0, 0], slope[i, 0, 1], slope[i, 1, 0], slope[i, 1, 1] = e[2], e[3], e[4], e[5]
+    r0 = 0.0 if fixed[i] else fs[i, 0] + damper_mean[i, 0] - qs[i] * cz[i, 0]
+    r1 = 0.0 if fixed[i] else fs[i, 1] + damper_mean[i, 1] - qs[i] * cz[i, 1]
+    j00 = -(qs[i] * slope[i, 0, 0]) * dh[0] + ks[i, 0]
+    j01 = -(qs[i] * slope[i, 0, 1]) * dh[1]
+    j10 = -(qs[i] * slope[i, 1, 0]) * dh[0]
+    j11 = -(qs[i] * slope[i, 1, 1]) * dh[1] + ks[i, 1]
+    if abs(j10) > abs(j00):
+        j00, j01, j10, j11, r0, r1 = j10, j11, j00, j01, r1, r0
+    lf = j10 * (1.0 / j00)
+    x1 = (r1 - lf * r0) / (j11 - lf * j01)
+    x0 = (r0 - j01 * x1) / j00
+    step[i, 0], step[i, 1] = x0, x1
+    return np.isfinite(x0) and np.isfinite(x1)
+
+
+def _mean_newton_loops(state, curves, aero, tol, max_iter, out):
+    """The Newton iteration of the mean wheel travels (:func:`aeroride.core.analysis.
+    _solve_mean`, the Gaussian spring closure and polynomial aero maps), compiled.
+
+    ``state`` = (mu, m_start, st, s_load, p0, load_qs, h_qs, fixed, damper_mean, qs, kt, h0,
+    cov); ``curves`` = (breaks, coefficients, break offsets, piece offsets, axle of each
+    curve); ``aero`` = (Cz, balance or pitch moment coefficients, balance?, reference ride
+    heights, Gauss-Hermite nodes and weights). ``out`` = (mu, step, fs, ks, load, m, h, cz,
+    slope), written in place (``m_start`` too). Returns False where the numpy route must take
+    over (a tyre solve it does not carry, a non-finite load or step)."""
+    n = state[0].shape[0]
+    out[0][:] = state[0]
+    out[1][:] = 0.0
+    e = np.empty(6)
+    zt = np.empty(2 * n)
+    for _ in range(max_iter):
+        for i in range(n):
+            if not _nb_row_loads(i, state, curves, out, zt):
+                return False
+        if not _nb_unclipped(out[4].ravel(), state[3].ravel(), zt, 1e-12):
+            return False
+        for i in range(n):
+            if not _nb_row_step(i, state, aero, out, zt, e):
+                return False
+        if np.abs(out[1]).max() <= tol:
+            break
+    return True
+
+
+_nb_unclipped = _unclipped_rows
+_nb_row_loads = _row_loads
+_nb_row_step = _row_step
+_nb_poly2 = _poly2
+_nb_aero_point = _aero_point
+_nb_aero_mean = _aero_mean
+
+
+def compiled_mean_newton():
+    """The compiled :func:`_mean_newton_loops`, or None (no numba or the numpy backend)."""
+    return None if _compiled_gaussian() is None else _COMPILED["mean"]
 
 
 def _taylor_shift(c: np.ndarray, d: float) -> np.ndarray:
