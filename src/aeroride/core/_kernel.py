@@ -407,13 +407,14 @@ def _sums_loops(omega, p, q, a, b, d, e, tau, scale, shape, weights):
     return out
 
 
-def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, out):
+def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, delays, delay_at, out):
     """:func:`_sums_loops` of R pairs of output rows on one grid, into ``out`` (m, R, nw, 2).
 
     ``a``, ``b`` (m, P, 4R) and ``d`` (m, 4R) hold the pairs of rows side by side (entries
-    ``4*r + 2*out + in``); the delay of each speed is computed once for all of them. Each pair
-    of rows takes the same operations as :func:`_sums_loops` (the same result), without the
-    feedthrough rate term (``e = 0``)."""
+    ``4*r + 2*out + in``); the delay of each speed is computed once for all of them, or taken
+    from ``delays[:, delay_at[i]]`` (real, imaginary part) where ``delay_at`` is not empty. Each
+    pair of rows takes the same operations as :func:`_sums_loops` (the same result), without
+    the feedthrough rate term (``e = 0``)."""
     m, npair = p.shape
     nf = omega.size
     uniform = nf > 1
@@ -423,15 +424,19 @@ def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, out):
             if abs((omega[k] - omega[k - 1]) - step) > 1e-9 * abs(step):
                 uniform = False
     acc = np.empty((8, nf))
-    er = np.empty(nf)
-    ei = np.empty(nf)
+    er_own = np.empty(nf)
+    ei_own = np.empty(nf)
     psd = np.empty((2, nf))
     e = np.zeros(4)
     for i in range(m):
         if scale[i] == 0.0:
             out[i] = 0.0
             continue
-        _nb_delay_row(omega, tau[i], uniform, er, ei)
+        if delay_at.size:  # the delays computed beforehand (:func:`delay_rows`)
+            er, ei = delays[0, delay_at[i]], delays[1, delay_at[i]]
+        else:
+            er, ei = er_own, ei_own
+            _nb_delay_row(omega, tau[i], uniform, er, ei)
         row = 0 if shape.shape[0] == 1 else i
         for r in range(out.shape[1]):
             ar, br = a[i, :, 4 * r : 4 * r + 4], b[i, :, 4 * r : 4 * r + 4]
@@ -487,6 +492,7 @@ def _numba_kernel():
             )(_weigh_row)
             _COMPILED["kernel"] = jit(_sums_loops)
             _COMPILED["rows"] = jit(_rows_loops)
+            _COMPILED["delays"] = jit(_delay_loops)
             g["_nb_root_order"], g["_nb_residue_row"] = jit(_root_order), jit(_residue_row)
             _COMPILED["pairs"] = jit(_pair_rows)
     return _COMPILED["kernel"]
@@ -596,14 +602,45 @@ def fused_sums(
     return _sums_numpy(*args)
 
 
-def row_pair_sums(freq, pairs: PairForm, d, tau, scale, shape, weights) -> np.ndarray:
+def delay_rows(freq, tau) -> np.ndarray:
+    """The wheelbase delays ``exp(-j w tau)`` of the speeds ``tau`` (m,) on ``freq``, as the
+    compiled kernel computes them: (2, m, f), real and imaginary part (numpy's where numba is
+    not in use), for :func:`row_pair_sums`' ``delays``."""
+    omega = 2.0 * np.pi * np.asarray(freq, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    if backend_in_use() != "numba":
+        e = delay_numpy(omega, tau)
+        return np.stack([e.real, e.imag])
+    out = np.empty((2, tau.size, omega.size))
+    _COMPILED["delays"](omega, np.ascontiguousarray(tau), out)
+    return out
+
+
+def _delay_loops(omega, tau, out):
+    """:func:`_delay_row` of every speed into ``out`` (2, m, f)."""
+    nf = omega.size
+    uniform = nf > 1
+    if uniform:
+        step = (omega[nf - 1] - omega[0]) / (nf - 1)
+        for k in range(1, nf):
+            if abs((omega[k] - omega[k - 1]) - step) > 1e-9 * abs(step):
+                uniform = False
+    for i in range(tau.size):
+        _nb_delay_row(omega, tau[i], uniform, out[0, i], out[1, i])
+
+
+def row_pair_sums(
+    freq, pairs: PairForm, d, tau, scale, shape, weights, delays=None, delay_at=None
+) -> np.ndarray:
     """:func:`fused_sums` of R pairs of output rows at once: ``(m, R, n_weights, 2)`` [N^2].
 
     ``pairs.a``, ``pairs.b`` (m, P, 4R) and ``d`` (m, 2R, 2) hold the R pairs of rows in order
     (the layout of :func:`_compiled_pairs` for 2R rows), without the feedthrough rate term.
     Pair r of the result equals ``fused_sums`` of the entries ``4r .. 4r + 3`` and the rows
     ``2r, 2r + 1`` of ``d``; the compiled kernel computes the delay of a speed once for all of
-    them (numba, else the numpy route of :func:`fused_sums` pair by pair).
+    them (numba, else the numpy route of :func:`fused_sums` pair by pair). ``delays`` (2, k, f)
+    from :func:`delay_rows` and ``delay_at`` (m,) int: the delays of the m speeds computed
+    beforehand (the compiled route; the numpy one recomputes them).
     """
     m = pairs.p.shape[0]
     n_rows = pairs.a.shape[2] // 4
@@ -632,6 +669,8 @@ def row_pair_sums(freq, pairs: PairForm, d, tau, scale, shape, weights) -> np.nd
         np.ascontiguousarray(scale, dtype=float),
         np.ascontiguousarray(np.atleast_2d(shape), dtype=float),
         weights,
+        np.zeros((2, 0, 0)) if delays is None else delays,
+        np.zeros(0, dtype=np.int64) if delay_at is None else np.asarray(delay_at, dtype=np.int64),
         out,
     )
     return out

@@ -1009,6 +1009,15 @@ class _MotionGrid:
         (f, w, *_), (_, w_rh, *_) = self.grids
         self._weights = (np.stack([w, w * (2 * np.pi * f) ** 2]), w_rh[None])
         self._spectra: list | None = None
+        self._delays: list | None = None  # per grid (2, speeds, f), on the compiled route
+
+    def delays(self) -> list:
+        """The wheelbase delays of the grids' speeds, computed once (:func:`delay_rows`)."""
+        from aeroride.core._kernel import delay_rows
+
+        if self._delays is None:
+            self._delays = [delay_rows(f, self.tau) for f, *_ in self.grids]
+        return self._delays
 
     def _numpy(self, lin, index) -> np.ndarray:
         if self._spectra is None:
@@ -1028,8 +1037,13 @@ class _MotionGrid:
         for (f, _, scale, shape), weights in zip(self.grids, self._weights, strict=True):
             shp = shape if shape.shape[0] == 1 else shape[index]
             specs.append((f, weights, scale[index], shp))
+        delays = (self.delays(), index)
         got = _kernel_sums(
-            lin, np.concatenate([cm, cm_rh], axis=1), np.concatenate([dm, dm_rh], axis=1), specs
+            lin,
+            np.concatenate([cm, cm_rh], axis=1),
+            np.concatenate([dm, dm_rh], axis=1),
+            specs,
+            delays,
         )
         if got is None:
             var = self._numpy(lin, index)
@@ -1052,7 +1066,7 @@ def _motion_rows(lin: LinearModel):
     return lin.Cm[:, sel], lin.Dm[:, sel], [0, 1, 2, 3, 4, 5, 6, 7]
 
 
-def _kernel_sums(lin: LinearModel, cm, dm, specs):
+def _kernel_sums(lin: LinearModel, cm, dm, specs, delays=None):
     """Weighted sums of the PSDs of output rows ``cm x + dm u``, in pairs, by the fused kernel.
 
     ``specs[g] = (freq, weights (n_weights, f), scale, shape)`` is the grid of the rows
@@ -1060,7 +1074,8 @@ def _kernel_sums(lin: LinearModel, cm, dm, specs):
     (n, 2 pairs, n_weights, 2), or None (no numba, or per-axle contact filters, as
     :func:`aeroride.core.response.motion_kernel_sums`); ``rest`` (n,) marks the speeds the
     kernel does not take (their sums are NaN). One compiled call per grid
-    (:func:`aeroride.core._kernel.row_pair_sums`).
+    (:func:`aeroride.core._kernel.row_pair_sums`); ``delays`` = (per grid the delays of
+    :func:`aeroride.core._kernel.delay_rows`, the rows of ``lin`` in them), if computed.
     """
     from aeroride.core._kernel import _compiled_pairs, backend_in_use, row_pair_sums
     from aeroride.core.response import contact_gains
@@ -1077,8 +1092,9 @@ def _kernel_sums(lin: LinearModel, cm, dm, specs):
         pairs = PairForm(pf.p, pf.q, pf.a[..., cut], pf.b[..., cut], pf.ok)
         shp = shape if shape.shape[0] == 1 else shape[sel]
         sums = np.full((n, 2, weights.shape[0], 2), np.nan)
+        pre = {} if delays is None else {"delays": delays[0][g], "delay_at": delays[1][sel]}
         sums[sel] = row_pair_sums(
-            freq, pairs, dm[:, 4 * g : 4 * g + 4], lin.tau[sel], scale[sel], shp, weights
+            freq, pairs, dm[:, 4 * g : 4 * g + 4], lin.tau[sel], scale[sel], shp, weights, **pre
         )
         out.append(sums)
     done = np.zeros(n, dtype=bool)
