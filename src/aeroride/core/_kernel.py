@@ -354,6 +354,39 @@ def _psd_row4(omega, p, q, a, b, d, e, er, ei, scale, g, out_psd):
         )
 
 
+def _psd_row8(omega, p, q, a, b, d, er, ei, scale, g, out_psd):
+    """:func:`_psd_row4` of two pairs of rows at once (``a``, ``b`` (4, 8), ``d`` (8,),
+    ``out_psd`` (4, f)): the pairs' denominators once per frequency for both, each entry the
+    same operations as there (the same result)."""
+    c0, c1 = _nb_coefficients(a, b, 0), _nb_coefficients(a, b, 1)
+    c2, c3 = _nb_coefficients(a, b, 2), _nb_coefficients(a, b, 3)
+    c4, c5 = _nb_coefficients(a, b, 4), _nb_coefficients(a, b, 5)
+    c6, c7 = _nb_coefficients(a, b, 6), _nb_coefficients(a, b, 7)
+    p0, p1, p2, p3 = p[0], p[1], p[2], p[3]
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    for k in range(omega.size):
+        w = omega[k]
+        x = (
+            *_nb_pair_x(w, p0, q0),
+            *_nb_pair_x(w, p1, q1),
+            *_nb_pair_x(w, p2, q2),
+            *_nb_pair_x(w, p3, q3),
+        )
+        gk = scale * g[k]
+        h0r, h0i = _nb_entry(w, x, c0)
+        h1r, h1i = _nb_entry(w, x, c1)
+        out_psd[0, k] = _nb_delayed_power(h0r + d[0], h0i, h1r + d[1], h1i, er[k], ei[k]) * gk
+        h0r, h0i = _nb_entry(w, x, c2)
+        h1r, h1i = _nb_entry(w, x, c3)
+        out_psd[1, k] = _nb_delayed_power(h0r + d[2], h0i, h1r + d[3], h1i, er[k], ei[k]) * gk
+        h0r, h0i = _nb_entry(w, x, c4)
+        h1r, h1i = _nb_entry(w, x, c5)
+        out_psd[2, k] = _nb_delayed_power(h0r + d[4], h0i, h1r + d[5], h1i, er[k], ei[k]) * gk
+        h0r, h0i = _nb_entry(w, x, c6)
+        h1r, h1i = _nb_entry(w, x, c7)
+        out_psd[3, k] = _nb_delayed_power(h0r + d[6], h0i, h1r + d[7], h1i, er[k], ei[k]) * gk
+
+
 def _delayed_power(h0r, h0i, h1r, h1i, er, ei):
     """``|h0 + h1 (er + j ei)|**2``."""
     hr = h0r + (h1r * er - h1i * ei)
@@ -427,6 +460,7 @@ def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, delays, delay_
     er_own = np.empty(nf)
     ei_own = np.empty(nf)
     psd = np.empty((2, nf))
+    psd4 = np.empty((4, nf))
     e = np.zeros(4)
     for i in range(m):
         if scale[i] == 0.0:
@@ -438,6 +472,11 @@ def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, delays, delay_
             er, ei = er_own, ei_own
             _nb_delay_row(omega, tau[i], uniform, er, ei)
         row = 0 if shape.shape[0] == 1 else i
+        if npair == 4 and out.shape[1] == 2:
+            _nb_psd_row8(omega, p[i], q[i], a[i], b[i], d[i], er, ei, scale[i], shape[row], psd4)
+            _nb_weigh_row(psd4[0:2], weights, out[i, 0])
+            _nb_weigh_row(psd4[2:4], weights, out[i, 1])
+            continue
         for r in range(out.shape[1]):
             ar, br = a[i, :, 4 * r : 4 * r + 4], b[i, :, 4 * r : 4 * r + 4]
             dr = d[i, 4 * r : 4 * r + 4]
@@ -458,6 +497,7 @@ _nb_accumulate_pair = _accumulate_pair
 _nb_psd_row = _psd_row
 _nb_weigh_row = _weigh_row
 _nb_psd_row4 = _psd_row4
+_nb_psd_row8 = _psd_row8
 _nb_pair_x = _pair_x
 _nb_pair_term = _pair_term
 _nb_entry = _entry
@@ -485,6 +525,7 @@ def _numba_kernel():
             for name in ("pair_x", "pair_term", "entry", "coefficients", "delayed_power"):
                 g[f"_nb_{name}"] = jit(g[f"_{name}"])
             g["_nb_psd_row4"] = jit(_psd_row4)
+            g["_nb_psd_row8"] = jit(_psd_row8)
             # the quadrature sums may be reordered (positive terms: the order moves the result
             # by rounding only), which lets them vectorise too
             g["_nb_weigh_row"] = numba.njit(
