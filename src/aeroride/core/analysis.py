@@ -769,21 +769,16 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
     anyway; equal to :func:`equivalent_model` to rounding (tested).
     """
     from aeroride.core.linear import _SEL_U, _first_order, _motion_outputs, _wheelbase_delay
-    from aeroride.core.model import mass_matrix
 
     car = sw.car
     n = rows.size
-    t, p = _kinematics(car.a, car.b)
-    lq = car.induced_lever
-    w = np.array([[-car.a, car.a * lq, 0.0, 0.0], [car.b, -car.b * lq, 0.0, 0.0]])
+    t, p, pt, w, tt, uu, m0 = _assembly_constants(car)
     speed = sw.speed[rows]
     g = mean["slope"][rows]
     g_damp = g / np.where(speed > 0, speed, 1.0)[:, None, None] * (speed > 0)[:, None, None]
-    tt = (t[:, :, None] * t[:, None, :]).reshape(2, 16)
-    uu = (_SEL_U[:, :, None] * _SEL_U[:, None, :]).reshape(2, 16)
     kt, ct = rates["kt"][rows], rates["ct"][rows]
-    k_aero = np.einsum("ia,nij,jb->nab", p, g, p)
-    c_aero = np.einsum("ia,nij,jb->nab", p, g_damp, w)
+    k_aero = pt @ g @ p  # P' G P
+    c_aero = pt @ g_damp @ w
     kk = (rates["k"][rows] @ tt + kt @ uu).reshape(n, 4, 4) + k_aero
     cw = rates["c"][rows] + rates["h"][rows]
     cc = (cw @ tt + ct @ uu).reshape(n, 4, 4) + c_aero
@@ -791,7 +786,7 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
     if car.aero.datum == "road":
         b0 = b0 + aero_road_input(k_aero, car.a, car.b)
     b1 = _SEL_U.T[None] * ct[:, None, :]
-    mm = np.broadcast_to(mass_matrix(car), (n, 4, 4))
+    mm = np.broadcast_to(m0, (n, 4, 4))
     a_mat, b_mat, cs, ds, e, minv_b1 = _first_order(mm, cc, kk, b0, b1, kt, ct)
     cm, dm, em = _motion_outputs(t, minv_b1)
     shifted = dataclasses.replace(
@@ -823,6 +818,29 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
         Em=em,
         aero_on_road=np.full(n, car.aero.datum == "road"),
     )
+
+
+def _assembly_constants(car: Car) -> tuple:
+    """The car's constant maps for :func:`_assembled_model`: T, P, P', the induced-angle map,
+    the rate outer products of T and of the unsprung selection, and the mass matrix (shared,
+    read-only)."""
+    key = (car.a, car.b, car.induced_lever)
+    key += (car.sprung_mass, car.pitch_inertia, car.front.unsprung_mass, car.rear.unsprung_mass)
+    return _constants_of(*key)
+
+
+@lru_cache(maxsize=16)
+def _constants_of(a, b, lq, m, inertia, m_front, m_rear) -> tuple:
+    from aeroride.core.linear import _SEL_U
+
+    t, p = _kinematics(a, b)
+    w = np.array([[-a, a * lq, 0.0, 0.0], [b, -b * lq, 0.0, 0.0]])
+    tt = (t[:, :, None] * t[:, None, :]).reshape(2, 16)
+    uu = (_SEL_U[:, :, None] * _SEL_U[:, None, :]).reshape(2, 16)
+    out = (t, p, np.ascontiguousarray(p.T), w, tt, uu, np.diag([m, inertia, m_front, m_rear]))
+    for x in out:
+        x.flags.writeable = False
+    return out
 
 
 def _with_aero_slope(lin: LinearModel, g: np.ndarray) -> LinearModel:

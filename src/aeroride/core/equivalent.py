@@ -75,7 +75,12 @@ def _as_mu_sigma(mu, sigma) -> tuple[np.ndarray, np.ndarray]:
     mu = np.asarray(mu, dtype=float)
     sigma = np.asarray(sigma, dtype=float)
     if mu.shape != sigma.shape:
-        mu, sigma = np.broadcast_arrays(mu, sigma)
+        if mu.ndim == 0:
+            mu = np.full(sigma.shape, mu)
+        elif sigma.ndim == 0:
+            sigma = np.full(mu.shape, sigma)
+        else:
+            mu, sigma = np.broadcast_arrays(mu, sigma)
     if not (np.isfinite(mu).all() and np.isfinite(sigma).all()):
         raise InputError("Gaussian linearisation: mean and standard deviation must be finite")
     if (sigma < 0.0).any():
@@ -834,8 +839,9 @@ def axle_damper_equivalent(
         return velocity_closure(_axle_damper_curve(axle.springs), closure)(sv)
     mean = np.zeros_like(sv)
     rate = np.zeros_like(sv)
+    zero = np.zeros_like(sv)
     for element in axle.springs:
-        g = _wheel_damper(element).equivalent(sv)
+        g = _wheel_damper(element).curve()._gaussian(zero, sv)  # its equivalent(sv), checked
         mean = mean + element.count * g.mean
         rate = rate + element.count * g.rate
     return GaussianLinearisation(mean, rate)
