@@ -415,6 +415,7 @@ def _compiled_gaussian():
         g["_nb_row_loads"] = jit(_row_loads)
         g["_nb_row_step"] = jit(_row_step)
         _COMPILED["mean"] = jit(_mean_newton_loops)
+        _COMPILED["sum"] = jit(_sum_loops)
     return _COMPILED["gaussian"]
 
 
@@ -809,6 +810,54 @@ def _axle_damper_curve(springs: tuple) -> PiecewisePolynomial:
     return PiecewisePolynomial.linear(x, y, float(below), float(above))
 
 
+@lru_cache(maxsize=64)
+def _axle_damper_curves(springs: tuple) -> tuple:
+    """The axle's dampers at the wheel flattened for :func:`_sum_loops` (breaks, coefficients,
+    their offsets per curve, the element counts)."""
+    curves = [_wheel_damper(e).curve() for e in springs]
+    return _flat_curves(curves, [float(e.count) for e in springs])
+
+
+def _flat_curves(curves, counts) -> tuple:
+    b_off = np.cumsum([0] + [len(c.breaks) for c in curves]).astype(np.int64)
+    p_off = np.cumsum([0] + [len(c.breaks) + 1 for c in curves]).astype(np.int64)
+    flat = (
+        np.concatenate([np.asarray(c.breaks, dtype=float) for c in curves]),
+        np.ascontiguousarray(np.concatenate([c.coefficients for c in curves])),
+        b_off,
+        p_off,
+        np.asarray(counts, dtype=float),
+    )
+    for x in flat:
+        x.flags.writeable = False
+    return flat
+
+
+def _sum_loops(curves, sigma, mean, rate):
+    """``sum_c count_c * E[F_c(X)]`` and the same of ``E[F_c'(X)]`` over ``X ~ N(0, sigma^2)``,
+    curve by curve in order (the numpy sums' order)."""
+    cb, cc, b_off, p_off, counts = curves
+    for i in range(sigma.size):
+        f_sum, r_sum = 0.0, 0.0
+        for c in range(counts.size):
+            f1, r1 = _nb_curve_moments(
+                cb[b_off[c] : b_off[c + 1]], cc[p_off[c] : p_off[c + 1]], 0.0, sigma[i]
+            )
+            f_sum += counts[c] * f1
+            r_sum += counts[c] * r1
+        mean[i], rate[i] = f_sum, r_sum
+
+
+def _compiled_sum(curves: tuple, sigma: np.ndarray) -> GaussianLinearisation | None:
+    """:func:`_sum_loops` compiled, or None without numba (the caller's numpy loop)."""
+    if _compiled_gaussian() is None:
+        return None
+    sv = np.ascontiguousarray(sigma, dtype=float)
+    mean, rate = np.empty(sv.shape), np.empty(sv.shape)
+    _COMPILED["sum"](curves, sv.reshape(-1), mean.reshape(-1), rate.reshape(-1))
+    return GaussianLinearisation(mean, rate)
+
+
 def axle_damper_equivalent(
     axle: Axle, sigma_v, closure: str | None = None
 ) -> GaussianLinearisation:
@@ -837,6 +886,9 @@ def axle_damper_equivalent(
         raise InputError(f"damper closure must be one of {DAMPER_CLOSURES}, got {closure!r}")
     if closure != "gaussian" and not axle.linear_dampers:
         return velocity_closure(_axle_damper_curve(axle.springs), closure)(sv)
+    summed = _compiled_sum(_axle_damper_curves(axle.springs), sv)
+    if summed is not None:
+        return summed
     mean = np.zeros_like(sv)
     rate = np.zeros_like(sv)
     zero = np.zeros_like(sv)
