@@ -768,11 +768,11 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
     without evaluating the aeromap at the ride heights, which the equivalent model replaces
     anyway; equal to :func:`equivalent_model` to rounding (tested).
     """
-    from aeroride.core.linear import _SEL_U, _first_order, _motion_outputs, _wheelbase_delay
+    from aeroride.core.linear import _SEL_U, _motion_outputs, _wheelbase_delay
 
     car = sw.car
     n = rows.size
-    t, p, pt, w, tt, uu, m0 = _assembly_constants(car)
+    t, p, pt, w, tt, uu, m0, minv = _assembly_constants(car)
     speed = sw.speed[rows]
     g = mean["slope"][rows]
     g_damp = g / np.where(speed > 0, speed, 1.0)[:, None, None] * (speed > 0)[:, None, None]
@@ -787,7 +787,11 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
         b0 = b0 + aero_road_input(k_aero, car.a, car.b)
     b1 = _SEL_U.T[None] * ct[:, None, :]
     mm = np.broadcast_to(m0, (n, 4, 4))
-    a_mat, b_mat, cs, ds, e, minv_b1 = _first_order(mm, cc, kk, b0, b1, kt, ct)
+    a_mat, b_mat, minv_b1 = _first_order_states(minv, cc, kk, b0, b1)
+    cq, cdq = -kt[:, :, None] * _SEL_U, -ct[:, :, None] * _SEL_U
+    cs = np.concatenate([cq, cdq], axis=2)
+    ds = kt[:, :, None] * np.eye(2) + cdq @ minv_b1
+    e = ct[:, :, None] * np.eye(2)
     cm, dm, em = _motion_outputs(t, minv_b1)
     shifted = dataclasses.replace(
         sw,
@@ -822,8 +826,8 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
 
 def _assembly_constants(car: Car) -> tuple:
     """The car's constant maps for :func:`_assembled_model`: T, P, P', the induced-angle map,
-    the rate outer products of T and of the unsprung selection, and the mass matrix (shared,
-    read-only)."""
+    the rate outer products of T and of the unsprung selection, the mass matrix and its
+    inverse (shared, read-only)."""
     key = (car.a, car.b, car.induced_lever)
     key += (car.sprung_mass, car.pitch_inertia, car.front.unsprung_mass, car.rear.unsprung_mass)
     return _constants_of(*key)
@@ -837,10 +841,24 @@ def _constants_of(a, b, lq, m, inertia, m_front, m_rear) -> tuple:
     w = np.array([[-a, a * lq, 0.0, 0.0], [b, -b * lq, 0.0, 0.0]])
     tt = (t[:, :, None] * t[:, None, :]).reshape(2, 16)
     uu = (_SEL_U[:, :, None] * _SEL_U[:, None, :]).reshape(2, 16)
-    out = (t, p, np.ascontiguousarray(p.T), w, tt, uu, np.diag([m, inertia, m_front, m_rear]))
+    mm = np.diag([m, inertia, m_front, m_rear])
+    out = (t, p, np.ascontiguousarray(p.T), w, tt, uu, mm, np.linalg.inv(mm))
     for x in out:
         x.flags.writeable = False
     return out
+
+
+def _first_order_states(minv, cc, kk, b0, b1):
+    """The state matrices of :func:`aeroride.core.linear._first_order` with one mass matrix
+    (inverse ``minv`` (4, 4)): ``A`` (n, 8, 8), ``B`` (n, 8, 2) and ``M^-1 B1``."""
+    n = cc.shape[0]
+    minv_b1 = minv @ b1
+    a_mat = np.zeros((n, 8, 8))
+    a_mat[:, :4, 4:] = np.eye(4)
+    a_mat[:, 4:, :4] = -minv @ kk
+    a_mat[:, 4:, 4:] = -minv @ cc
+    b_mat = np.concatenate([minv_b1, minv @ (b0 - cc @ minv_b1)], axis=1)
+    return a_mat, b_mat, minv_b1
 
 
 def _with_aero_slope(lin: LinearModel, g: np.ndarray) -> LinearModel:

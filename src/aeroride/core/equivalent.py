@@ -467,14 +467,15 @@ def _aero_point(cz_c, second, balance, hf, hr, out):
 
 
 def _aero_mean(cz_c, second, balance, ref, h, cov, z, w, e):
-    """:func:`aero_expectation` of one speed (no bounds, no Hessian) into ``e`` (6,)."""
+    """:func:`aero_expectation` of one speed (no bounds, no Hessian) into ``e[:6]``
+    (``e[6:12]`` is scratch)."""
     s1 = math.sqrt(max(cov[0, 0], 0.0))
     s2 = math.sqrt(max(cov[1, 1], 0.0))
     rho = cov[0, 1] / (s1 * s2) if s1 * s2 > 0 else 0.0
     rho = min(max(rho, -1.0), 1.0)
     c2 = math.sqrt(1.0 - rho**2)
-    e[:] = 0.0
-    v = np.empty(6)
+    e[:6] = 0.0
+    v = e[6:12]
     for k in range(w.size):
         hf = h[0] + s1 * z[k, 0]
         hr = h[1] + s2 * (rho * z[k, 0] + c2 * z[k, 1])
@@ -515,7 +516,7 @@ def _row_step(i, state, aero, out, zt, e):
     _, m_start, _, s_load, p0, _, h_qs, fixed, damper_mean, qs, kt, h0, cov = state
     cz_c, second, balance, ref, gz, gw = aero
     o_mu, step, fs, ks, _, m, h, cz, slope = out
-    dh = np.empty(2)
+    dh = e[12:14]
     for a in range(2):
         m[i, a] = zt[2 * i + a]
         m_start[i, a] = m[i, a]
@@ -554,7 +555,7 @@ def _mean_newton_loops(state, curves, aero, tol, max_iter, out):
     n = state[0].shape[0]
     out[0][:] = state[0]
     out[1][:] = 0.0
-    e = np.empty(6)
+    e = np.empty(14)  # the aero expectations, then scratch
     zt = np.empty(2 * n)
     for _ in range(max_iter):
         for i in range(n):
