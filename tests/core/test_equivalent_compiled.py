@@ -118,3 +118,14 @@ def test_row_pair_sums_are_fused_sums_pair_by_pair(example_response):
             )
     with K.prefer("numpy"):
         np.testing.assert_allclose(K.delay_rows(freq, lin.tau), delays, rtol=0, atol=1e-12)
+
+
+def test_tyre_gain_and_liftoff_are_the_numpy_ones(monkeypatch):
+    m = np.array([[3000.0, 200.0], [-150.0, 0.0], [40.0, 5000.0], [-1e5, 1.0]])
+    s = np.array([[400.0, 900.0], [300.0, 0.0], [0.0, 0.0], [10.0, 1e-3]])
+    gain, liftoff = an._tyre_rates(m, s)
+    _numpy_elements(monkeypatch)
+    want_gain, want_liftoff = an._tyre_rates(m, s)
+    np.testing.assert_allclose(gain, want_gain, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(liftoff, want_liftoff, rtol=1e-13, atol=1e-15)
+    assert liftoff[3, 0] == 1.0 and gain[2, 1] == 1.0  # in the air; no spread

@@ -495,6 +495,20 @@ def _tyre_gain(m: np.ndarray, s: np.ndarray) -> np.ndarray:
         return np.where(s > 0, clipped_gaussian_std(m, s) / np.where(s > 0, s, 1.0), 1.0)
 
 
+def _tyre_rates(m: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tyre's gain (:func:`_tyre_gain`) and lift-off probability ``P(L < 0)`` (m, 2), by
+    the compiled loop for the default criterion where numba is in use."""
+    from aeroride.core.equivalent import compiled_tyre_rows
+
+    rows = compiled_tyre_rows() if TYRE_CRITERION == "variance" else None
+    if rows is None:
+        return _tyre_gain(m, s), 1.0 - ndtr(_ratio(m, s))
+    m, s = np.ascontiguousarray(m, dtype=float), np.ascontiguousarray(s, dtype=float)
+    gain, liftoff = np.empty(m.shape), np.empty(m.shape)
+    rows(m.reshape(-1), s.reshape(-1), gain.reshape(-1), liftoff.reshape(-1))
+    return gain, liftoff
+
+
 def _tyre_constants(car: Car) -> tuple[np.ndarray, np.ndarray]:
     return (
         np.array([car.front.tyre_rate, car.rear.tyre_rate]),
@@ -676,12 +690,14 @@ def _element_rates(sw: SweepResult, rows: np.ndarray, sig: np.ndarray, mean: dic
     ks, m, s_load = _solve_mean(sw, rows, sig, mean, spring_mean, damper_mean, final=means)
     mu = mean["mu"][rows]
     kt, ct = _tyre_constants(car)
-    contact = _tyre_gain(m, s_load)
-    out = {"k": ks, "c": np.stack([x.rate for x in d], axis=1), "h": np.empty((rows.size, 2))}
+    contact, liftoff = _tyre_rates(m, s_load)
+    out = {"k": ks, "c": np.stack([x.rate for x in d], axis=1), "h": np.zeros((rows.size, 2))}
     for i, axle in enumerate(axles):
+        if all(e.hysteresis is None for e in axle.springs):
+            continue  # no loops: no loop damping
         h = axle_hysteresis_damping(axle, mu[:, i], sig[:, i], sig[:, 2 + i])
         out["h"][:, i] = np.where(np.isfinite(h), h, 0.0)
-    out.update(kt=kt * contact, ct=ct * contact, m=m, p=1.0 - ndtr(_ratio(m, s_load)))
+    out.update(kt=kt * contact, ct=ct * contact, m=m, p=liftoff)
     if means:
         out["cmean"] = damper_mean
         out["kmean"] = spring_mean(mu, sig[:, 0:2])[0] - spring_mean(mu, 0.0 * mu)[0]

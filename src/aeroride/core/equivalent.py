@@ -416,6 +416,7 @@ def _compiled_gaussian():
         g["_nb_row_step"] = jit(_row_step)
         _COMPILED["mean"] = jit(_mean_newton_loops)
         _COMPILED["sum"] = jit(_sum_loops)
+        _COMPILED["tyre"] = jit(_tyre_rows)
     return _COMPILED["gaussian"]
 
 
@@ -569,6 +570,28 @@ def _mean_newton_loops(state, curves, aero, tol, max_iter, out):
         if np.abs(out[1]).max() <= tol:
             break
     return True
+
+
+def _tyre_rows(m, s, gain, liftoff):
+    """The equal-variance tyre's gain ``std(max(0, L)) / std(L)`` (:func:`clipped_gaussian_std`,
+    1 where ``s = 0``) and ``P(L < 0)`` of ``L ~ N(m, s^2)``, flat arrays (compiled)."""
+    for i in range(m.size):
+        if s[i] > 0.0:
+            z = m[i] / s[i]
+        else:
+            z = math.inf if m[i] > 0.0 else (-math.inf if m[i] < 0.0 else 0.0)
+        zc = min(max(z, -40.0), 40.0)
+        cdf, tail = _nb_ndtr(zc), _nb_ndtr(-zc)
+        pdf = math.exp(-0.5 * zc * zc) / _SQRT2PI
+        ratio = zc * zc * cdf * tail + cdf + zc * pdf * (tail - cdf) - pdf * pdf
+        std = s[i] * math.sqrt(min(max(ratio, 0.0), 1.0))
+        gain[i] = std / s[i] if s[i] > 0.0 else 1.0
+        liftoff[i] = 1.0 - _nb_ndtr(z if s[i] > 0.0 else math.inf)
+
+
+def compiled_tyre_rows():
+    """The compiled :func:`_tyre_rows`, or None (no numba or the numpy backend)."""
+    return None if _compiled_gaussian() is None else _COMPILED["tyre"]
 
 
 _nb_unclipped = _unclipped_rows
