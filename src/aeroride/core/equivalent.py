@@ -1050,8 +1050,8 @@ class _AndersonHistory:
         """The accelerated next iterate of ``rows`` (fallback where there is no history)."""
         scale = 1.0 / np.maximum(np.abs(g), 1e-300)
         f = (g - x) * scale
-        self.f[rows] = np.roll(self.f[rows], -1, axis=1)
-        self.g[rows] = np.roll(self.g[rows], -1, axis=1)
+        self.f[rows, :-1] = self.f[rows, 1:]  # the history moves back by one
+        self.g[rows, :-1] = self.g[rows, 1:]
         self.f[rows, -1], self.g[rows, -1] = f, g
         self.count[rows] = np.where(reset, 0, np.minimum(self.count[rows] + 1, self.m + 1))
         k = self.count[rows] - 1  # differences available
