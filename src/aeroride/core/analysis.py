@@ -395,7 +395,8 @@ def linearised_response(
     if linearisation == "tangent":
         return lin, resp, None
     eq = equivalent_linearisation(resp)
-    lin_eq = equivalent_model(sw, _rates_of(eq), _mean_of(eq))
+    # equivalent_model's matrices assembled directly (equal to rounding, tested)
+    lin_eq = _assembled_model(sw, _rates_of(eq), _mean_of(eq), np.arange(sw.speed.size))
     resp_eq = response(lin_eq, road, band=band, rtol=rtol)
     if AERO_QUADRATIC:
         extra = np.zeros_like(eq.unclipped_load_rms)
