@@ -21,7 +21,9 @@ from aeroride.core.aeromap_grid import GridAeromap
 from aeroride.core.car import BumpStop, Polynomial2, SpringElement
 from aeroride.core.response import residues
 
-pytestmark = pytest.mark.skipif(K._numba_kernel() is None, reason="numba not installed")
+pytestmark = pytest.mark.skipif(
+    K.backend_in_use() != "numba", reason="numba not installed or switched off"
+)
 
 STATE_FIELDS = ("fs", "ks", "h", "fa", "r", "jac")
 

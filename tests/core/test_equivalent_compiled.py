@@ -17,7 +17,9 @@ from aeroride.core import analysis as an
 from aeroride.core import equivalent as E
 from tests.core.test_compiled_routes import _mixed_car
 
-pytestmark = pytest.mark.skipif(K._numba_kernel() is None, reason="numba not installed")
+pytestmark = pytest.mark.skipif(
+    K.backend_in_use() != "numba", reason="numba not installed or switched off"
+)
 
 
 def _numpy_elements(monkeypatch) -> None:
@@ -37,7 +39,7 @@ def test_compiled_gaussian_moments_are_the_numpy_recursion(example_car):
         pairs = zip(curve._gaussian(mu, sigma), curve._gaussian_numpy(mu, sigma), strict=True)
         for got, want in pairs:
             assert np.abs(got - want).max() <= 1e-13 * np.abs(want).max()
-    grid = spring._gaussian(mu[:6].reshape(2, 3), 0.004)  # broadcast, shape kept
+    grid = spring.gaussian(mu[:6].reshape(2, 3), 0.004)  # broadcast, shape kept
     assert grid.mean.shape == (2, 3)
 
 
