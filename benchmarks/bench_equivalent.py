@@ -13,6 +13,7 @@ same accuracy. Timings are the best of a few repeats (``time.perf_counter``).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -56,8 +57,21 @@ def main() -> None:
             f"{label:4s} time: tangent analysis {t_tan * 1e3:.1f} ms, equivalent analysis "
             f"{t_eq * 1e3:.1f} ms, ratio {t_eq / t_tan:.2f}"
         )
-    # the analysis options beyond the Gaussian closure (docs/validation.md): their own cost
+    # where the equivalent analysis' time goes: the fixed point alone (on the tangent response),
+    # then the final model's own response
     from aeroride.core import analysis
+
+    tangent = ar.analyze(car).response
+    t_fp = best_of(lambda: analysis.equivalent_linearisation(tangent), repeats=10)
+    lin_eq = ar.analyze(car, linearisation="equivalent").linear
+    t_resp = best_of(
+        lambda: ar.response(dataclasses.replace(lin_eq), tangent.road), repeats=10
+    )  # a fresh copy: its eigen-decomposition is computed again, as in the analysis
+    print(
+        f"of which the fixed point {t_fp * 1e3:.1f} ms, the final model's response "
+        f"{t_resp * 1e3:.1f} ms"
+    )
+    # the analysis options beyond the Gaussian closure (docs/validation.md): their own cost
 
     for flag in ("AERO_QUADRATIC", "AERO_RANGE"):
         setattr(analysis, flag, True)
