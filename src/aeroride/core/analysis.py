@@ -606,7 +606,7 @@ def _mean_compiled(car: Car, state: tuple, tol: float):
         return None
     springs = (car.front.springs, car.rear.springs)
     stops = any(e.bump_stop is not None for axle in springs for e in axle)
-    if eqm.SPRING_CLOSURE != "gaussian" and stops:
+    if (eqm.SPRING_CLOSURE != "gaussian" and stops) or not all(springs):
         return None
     a = car.aero
     second = a.balance if a.balance is not None else a.pitch_moment

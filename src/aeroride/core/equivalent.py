@@ -910,7 +910,7 @@ def axle_damper_equivalent(
         raise InputError(f"damper closure must be one of {DAMPER_CLOSURES}, got {closure!r}")
     if closure != "gaussian" and not axle.linear_dampers:
         return velocity_closure(_axle_damper_curve(axle.springs), closure)(sv)
-    summed = _compiled_sum(_axle_damper_curves(axle.springs), sv)
+    summed = _compiled_sum(_axle_damper_curves(axle.springs), sv) if axle.springs else None
     if summed is not None:
         return summed
     mean = np.zeros_like(sv)
