@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Literal
+from typing import Any, Literal, cast
 
 import numpy as np
 
@@ -556,8 +556,8 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
     order = _aero_order(car)
     mu = mean["guess"][rows]
     m_start = mean["m"][rows]
-    state = (mu, m_start.copy(), st, s_load, p0, sw.contact_load[rows], sw.ride_height[rows])
-    state += (level == 0, damper_mean, qs, kt, h0, cov)
+    qs_state = (sw.contact_load[rows], sw.ride_height[rows], level == 0)
+    state = (mu, m_start.copy(), st, s_load, p0, *qs_state, damper_mean, qs, kt, h0, cov)
     fast = _mean_compiled(car, state, MEAN_ATOL if final else MEAN_STEP_LOOSE)
     if fast is not None:
         mu, step, fs, ks, load, m, h, cz, slope = fast
@@ -609,10 +609,10 @@ def _mean_compiled(car: Car, state: tuple, tol: float):
     if (eqm.SPRING_CLOSURE != "gaussian" and stops) or not all(springs):
         return None
     a = car.aero
-    second = a.balance if a.balance is not None else a.pitch_moment
+    maps = cast(Any, (a.downforce, a.balance if a.balance is not None else a.pitch_moment))
     refs = np.array([a.ride_height_reference_front, a.ride_height_reference_rear])
-    nodes, weights = eqm._hermite_2d(3)
-    aero = (a.downforce.as_array(), second.as_array(), a.balance is not None, refs, nodes, weights)
+    nodes, weights = eqm._hermite_2d(3)  # polynomials (_aero_order 3): as_array() exists
+    aero = (maps[0].as_array(), maps[1].as_array(), a.balance is not None, refs, nodes, weights)
     args = tuple(np.ascontiguousarray(x) for x in state)
     n = args[0].shape[0]
     out = (*(np.empty((n, 2)) for _ in range(8)), np.empty((n, 2, 2)))
@@ -845,9 +845,15 @@ def _assembly_constants(car: Car) -> tuple:
     """The car's constant maps for :func:`_assembled_model`: T, P, P', the induced-angle map,
     the rate outer products of T and of the unsprung selection, the mass matrix and its
     inverse (shared, read-only)."""
-    key = (car.a, car.b, car.induced_lever)
-    key += (car.sprung_mass, car.pitch_inertia, car.front.unsprung_mass, car.rear.unsprung_mass)
-    return _constants_of(*key)
+    return _constants_of(
+        car.a,
+        car.b,
+        car.induced_lever,
+        car.sprung_mass,
+        car.pitch_inertia,
+        car.front.unsprung_mass,
+        car.rear.unsprung_mass,
+    )
 
 
 @lru_cache(maxsize=16)
