@@ -541,7 +541,8 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
     ``MEAN_ATOL``, or (inside the fixed point, not ``final``) below ``MEAN_STEP_LOOSE``: then the
     step is kept as the next start and the next evaluation goes on from there. The mean state
     of the last travel evaluated is written to ``mean``; returns its spring rates (m, 2), the
-    unclipped tyre load and its spread.
+    unclipped tyre load and its spread. The same iteration runs compiled where numba is in use
+    and the model is the default one (:func:`_mean_compiled`), else in numpy below.
     """
     car = sw.car
     kt, ct = _tyre_constants(car)

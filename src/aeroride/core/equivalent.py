@@ -18,6 +18,12 @@ integrated by Gauss-Hermite quadrature (:func:`gauss_hermite`).
 
 Everything is vectorised: ``mu`` and ``sigma`` broadcast together (one entry per speed, say) and
 the result has their broadcast shape. See ``docs/dampers-and-equivalent-linearisation.md``.
+
+Where numba is in use (:func:`aeroride.core._kernel.backend_in_use`), the Gaussian moments of
+the piecewise curves, the axles' damper sums, the equal-variance tyre and the mean-state Newton
+iteration of the equivalent analysis run compiled (imported and compiled on first use,
+``cache=True``): the same recursions one value at a time, equal to the numpy routes to rounding
+(``tests/core/test_equivalent_compiled.py``).
 """
 
 from __future__ import annotations
