@@ -36,6 +36,7 @@ __all__ = [
     "pair_form",
     "prefer",
     "road_factors",
+    "row_pair_sums",
     "variance_sums",
 ]
 
@@ -353,6 +354,39 @@ def _psd_row4(omega, p, q, a, b, d, e, er, ei, scale, g, out_psd):
         )
 
 
+def _psd_row8(omega, p, q, a, b, d, er, ei, scale, g, out_psd):
+    """:func:`_psd_row4` of two pairs of rows at once (``a``, ``b`` (4, 8), ``d`` (8,),
+    ``out_psd`` (4, f)): the pairs' denominators once per frequency for both, each entry the
+    same operations as there (the same result)."""
+    c0, c1 = _nb_coefficients(a, b, 0), _nb_coefficients(a, b, 1)
+    c2, c3 = _nb_coefficients(a, b, 2), _nb_coefficients(a, b, 3)
+    c4, c5 = _nb_coefficients(a, b, 4), _nb_coefficients(a, b, 5)
+    c6, c7 = _nb_coefficients(a, b, 6), _nb_coefficients(a, b, 7)
+    p0, p1, p2, p3 = p[0], p[1], p[2], p[3]
+    q0, q1, q2, q3 = q[0], q[1], q[2], q[3]
+    for k in range(omega.size):
+        w = omega[k]
+        x = (
+            *_nb_pair_x(w, p0, q0),
+            *_nb_pair_x(w, p1, q1),
+            *_nb_pair_x(w, p2, q2),
+            *_nb_pair_x(w, p3, q3),
+        )
+        gk = scale * g[k]
+        h0r, h0i = _nb_entry(w, x, c0)
+        h1r, h1i = _nb_entry(w, x, c1)
+        out_psd[0, k] = _nb_delayed_power(h0r + d[0], h0i, h1r + d[1], h1i, er[k], ei[k]) * gk
+        h0r, h0i = _nb_entry(w, x, c2)
+        h1r, h1i = _nb_entry(w, x, c3)
+        out_psd[1, k] = _nb_delayed_power(h0r + d[2], h0i, h1r + d[3], h1i, er[k], ei[k]) * gk
+        h0r, h0i = _nb_entry(w, x, c4)
+        h1r, h1i = _nb_entry(w, x, c5)
+        out_psd[2, k] = _nb_delayed_power(h0r + d[4], h0i, h1r + d[5], h1i, er[k], ei[k]) * gk
+        h0r, h0i = _nb_entry(w, x, c6)
+        h1r, h1i = _nb_entry(w, x, c7)
+        out_psd[3, k] = _nb_delayed_power(h0r + d[6], h0i, h1r + d[7], h1i, er[k], ei[k]) * gk
+
+
 def _delayed_power(h0r, h0i, h1r, h1i, er, ei):
     """``|h0 + h1 (er + j ei)|**2``."""
     hr = h0r + (h1r * er - h1i * ei)
@@ -406,6 +440,56 @@ def _sums_loops(omega, p, q, a, b, d, e, tau, scale, shape, weights):
     return out
 
 
+def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, delays, delay_at, out):
+    """:func:`_sums_loops` of R pairs of output rows on one grid, into ``out`` (m, R, nw, 2).
+
+    ``a``, ``b`` (m, P, 4R) and ``d`` (m, 4R) hold the pairs of rows side by side (entries
+    ``4*r + 2*out + in``); the delay of each speed is computed once for all of them, or taken
+    from ``delays[:, delay_at[i]]`` (real, imaginary part) where ``delay_at`` is not empty. Each
+    pair of rows takes the same operations as :func:`_sums_loops` (the same result), without
+    the feedthrough rate term (``e = 0``)."""
+    m, npair = p.shape
+    nf = omega.size
+    uniform = nf > 1
+    if uniform:
+        step = (omega[nf - 1] - omega[0]) / (nf - 1)
+        for k in range(1, nf):
+            if abs((omega[k] - omega[k - 1]) - step) > 1e-9 * abs(step):
+                uniform = False
+    acc = np.empty((8, nf))
+    er_own = np.empty(nf)
+    ei_own = np.empty(nf)
+    psd = np.empty((2, nf))
+    psd4 = np.empty((4, nf))
+    e = np.zeros(4)
+    for i in range(m):
+        if scale[i] == 0.0:
+            out[i] = 0.0
+            continue
+        if delay_at.size:  # the delays computed beforehand (:func:`delay_rows`)
+            er, ei = delays[0, delay_at[i]], delays[1, delay_at[i]]
+        else:
+            er, ei = er_own, ei_own
+            _nb_delay_row(omega, tau[i], uniform, er, ei)
+        row = 0 if shape.shape[0] == 1 else i
+        if npair == 4 and out.shape[1] == 2:
+            _nb_psd_row8(omega, p[i], q[i], a[i], b[i], d[i], er, ei, scale[i], shape[row], psd4)
+            _nb_weigh_row(psd4[0:2], weights, out[i, 0])
+            _nb_weigh_row(psd4[2:4], weights, out[i, 1])
+            continue
+        for r in range(out.shape[1]):
+            ar, br = a[i, :, 4 * r : 4 * r + 4], b[i, :, 4 * r : 4 * r + 4]
+            dr = d[i, 4 * r : 4 * r + 4]
+            if npair == 4:
+                _nb_psd_row4(omega, p[i], q[i], ar, br, dr, e, er, ei, scale[i], shape[row], psd)
+            else:
+                acc[:, :] = 0.0
+                for j in range(npair):
+                    _nb_accumulate_pair(omega, p[i, j], q[i, j], ar[j], br[j], acc)
+                _nb_psd_row(omega, acc, dr, e, er, ei, scale[i], shape[row], psd)
+            _nb_weigh_row(psd, weights, out[i, r])
+
+
 # the compiled kernel calls these names; until numba compiles them they are the plain functions
 # (so ``_sums_loops`` also runs, slowly, as Python)
 _nb_delay_row = _delay_row
@@ -413,6 +497,7 @@ _nb_accumulate_pair = _accumulate_pair
 _nb_psd_row = _psd_row
 _nb_weigh_row = _weigh_row
 _nb_psd_row4 = _psd_row4
+_nb_psd_row8 = _psd_row8
 _nb_pair_x = _pair_x
 _nb_pair_term = _pair_term
 _nb_entry = _entry
@@ -440,12 +525,15 @@ def _numba_kernel():
             for name in ("pair_x", "pair_term", "entry", "coefficients", "delayed_power"):
                 g[f"_nb_{name}"] = jit(g[f"_{name}"])
             g["_nb_psd_row4"] = jit(_psd_row4)
+            g["_nb_psd_row8"] = jit(_psd_row8)
             # the quadrature sums may be reordered (positive terms: the order moves the result
             # by rounding only), which lets them vectorise too
             g["_nb_weigh_row"] = numba.njit(
                 cache=True, nogil=True, error_model="numpy", fastmath={"reassoc"}
             )(_weigh_row)
             _COMPILED["kernel"] = jit(_sums_loops)
+            _COMPILED["rows"] = jit(_rows_loops)
+            _COMPILED["delays"] = jit(_delay_loops)
             g["_nb_root_order"], g["_nb_residue_row"] = jit(_root_order), jit(_residue_row)
             _COMPILED["pairs"] = jit(_pair_rows)
     return _COMPILED["kernel"]
@@ -553,6 +641,80 @@ def fused_sums(
     if backend_in_use(backend) == "numba":
         return _numba_kernel()(*args)
     return _sums_numpy(*args)
+
+
+def delay_rows(freq, tau) -> np.ndarray:
+    """The wheelbase delays ``exp(-j w tau)`` of the speeds ``tau`` (m,) on ``freq``, as the
+    compiled kernel computes them: (2, m, f), real and imaginary part (numpy's where numba is
+    not in use), for :func:`row_pair_sums`' ``delays``."""
+    omega = 2.0 * np.pi * np.asarray(freq, dtype=float)
+    tau = np.asarray(tau, dtype=float)
+    if backend_in_use() != "numba":
+        e = delay_numpy(omega, tau)
+        return np.stack([e.real, e.imag])
+    out = np.empty((2, tau.size, omega.size))
+    _COMPILED["delays"](omega, np.ascontiguousarray(tau), out)
+    return out
+
+
+def _delay_loops(omega, tau, out):
+    """:func:`_delay_row` of every speed into ``out`` (2, m, f)."""
+    nf = omega.size
+    uniform = nf > 1
+    if uniform:
+        step = (omega[nf - 1] - omega[0]) / (nf - 1)
+        for k in range(1, nf):
+            if abs((omega[k] - omega[k - 1]) - step) > 1e-9 * abs(step):
+                uniform = False
+    for i in range(tau.size):
+        _nb_delay_row(omega, tau[i], uniform, out[0, i], out[1, i])
+
+
+def row_pair_sums(
+    freq, pairs: PairForm, d, tau, scale, shape, weights, delays=None, delay_at=None
+) -> np.ndarray:
+    """:func:`fused_sums` of R pairs of output rows at once: ``(m, R, n_weights, 2)`` [N^2].
+
+    ``pairs.a``, ``pairs.b`` (m, P, 4R) and ``d`` (m, 2R, 2) hold the R pairs of rows in order
+    (the layout of :func:`_compiled_pairs` for 2R rows), without the feedthrough rate term.
+    Pair r of the result equals ``fused_sums`` of the entries ``4r .. 4r + 3`` and the rows
+    ``2r, 2r + 1`` of ``d``; the compiled kernel computes the delay of a speed once for all of
+    them (numba, else the numpy route of :func:`fused_sums` pair by pair). ``delays`` (2, k, f)
+    from :func:`delay_rows` and ``delay_at`` (m,) int: the delays of the m speeds computed
+    beforehand (the compiled route; the numpy one recomputes them).
+    """
+    m = pairs.p.shape[0]
+    n_rows = pairs.a.shape[2] // 4
+    weights = np.ascontiguousarray(np.atleast_2d(weights), dtype=float)
+    d = np.reshape(d, (m, 4 * n_rows))
+    out = np.zeros((m, n_rows, weights.shape[0], 2))
+    if m == 0:
+        return out
+    if backend_in_use() != "numba":
+        for r in range(n_rows):
+            cut = slice(4 * r, 4 * r + 4)
+            sub = PairForm(pairs.p, pairs.q, pairs.a[..., cut], pairs.b[..., cut], pairs.ok)
+            dr = d[:, cut].reshape(m, 2, 2)
+            out[:, r] = fused_sums(freq, sub, dr, np.zeros_like(dr), tau, scale, shape, weights)
+        return out
+    if weights.shape[1] != np.size(freq) or shape.shape[-1] != np.size(freq):
+        raise ValueError("row_pair_sums: weights and road shape need one column per frequency")
+    _COMPILED["rows"](
+        2.0 * np.pi * np.asarray(freq, dtype=float),
+        np.ascontiguousarray(pairs.p, dtype=float),
+        np.ascontiguousarray(pairs.q, dtype=float),
+        np.ascontiguousarray(pairs.a, dtype=complex),
+        np.ascontiguousarray(pairs.b, dtype=complex),
+        np.ascontiguousarray(d, dtype=float),
+        np.ascontiguousarray(tau, dtype=float),
+        np.ascontiguousarray(scale, dtype=float),
+        np.ascontiguousarray(np.atleast_2d(shape), dtype=float),
+        weights,
+        np.zeros((2, 0, 0)) if delays is None else delays,
+        np.zeros(0, dtype=np.int64) if delay_at is None else np.asarray(delay_at, dtype=np.int64),
+        out,
+    )
+    return out
 
 
 def _root_order(lam_n, order):

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Literal
+from functools import lru_cache
+from typing import Any, Literal, cast
 
 import numpy as np
 
 from aeroride.core import checks
-from aeroride.core._kernel import road_factors
+from aeroride.core._kernel import PairForm, road_factors
 from aeroride.core.cache import DerivedCache
 from aeroride.core.car import Car
 from aeroride.core.clearance import RideHeightStats, ride_height_statistics
@@ -394,7 +395,8 @@ def linearised_response(
     if linearisation == "tangent":
         return lin, resp, None
     eq = equivalent_linearisation(resp)
-    lin_eq = equivalent_model(sw, _rates_of(eq), _mean_of(eq))
+    # equivalent_model's matrices assembled directly (equal to rounding, tested)
+    lin_eq = _assembled_model(sw, _rates_of(eq), _mean_of(eq), np.arange(sw.speed.size))
     resp_eq = response(lin_eq, road, band=band, rtol=rtol)
     if AERO_QUADRATIC:
         extra = np.zeros_like(eq.unclipped_load_rms)
@@ -494,6 +496,20 @@ def _tyre_gain(m: np.ndarray, s: np.ndarray) -> np.ndarray:
         return np.where(s > 0, clipped_gaussian_std(m, s) / np.where(s > 0, s, 1.0), 1.0)
 
 
+def _tyre_rates(m: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tyre's gain (:func:`_tyre_gain`) and lift-off probability ``P(L < 0)`` (m, 2), by
+    the compiled loop for the default criterion where numba is in use."""
+    from aeroride.core.equivalent import compiled_tyre_rows
+
+    rows = compiled_tyre_rows() if TYRE_CRITERION == "variance" else None
+    if rows is None:
+        return _tyre_gain(m, s), 1.0 - ndtr(_ratio(m, s))
+    m, s = np.ascontiguousarray(m, dtype=float), np.ascontiguousarray(s, dtype=float)
+    gain, liftoff = np.empty(m.shape), np.empty(m.shape)
+    rows(m.reshape(-1), s.reshape(-1), gain.reshape(-1), liftoff.reshape(-1))
+    return gain, liftoff
+
+
 def _tyre_constants(car: Car) -> tuple[np.ndarray, np.ndarray]:
     return (
         np.array([car.front.tyre_rate, car.rear.tyre_rate]),
@@ -525,7 +541,8 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
     ``MEAN_ATOL``, or (inside the fixed point, not ``final``) below ``MEAN_STEP_LOOSE``: then the
     step is kept as the next start and the next evaluation goes on from there. The mean state
     of the last travel evaluated is written to ``mean``; returns its spring rates (m, 2), the
-    unclipped tyre load and its spread.
+    unclipped tyre load and its spread. The same iteration runs compiled where numba is in use
+    and the model is the default one (:func:`_mean_compiled`), else in numpy below.
     """
     car = sw.car
     kt, ct = _tyre_constants(car)
@@ -540,6 +557,12 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
     order = _aero_order(car)
     mu = mean["guess"][rows]
     m_start = mean["m"][rows]
+    qs_state = (sw.contact_load[rows], sw.ride_height[rows], level == 0)
+    state = (mu, m_start.copy(), st, s_load, p0, *qs_state, damper_mean, qs, kt, h0, cov)
+    fast = _mean_compiled(car, state, MEAN_ATOL if final else MEAN_STEP_LOOSE)
+    if fast is not None:
+        mu, step, fs, ks, load, m, h, cz, slope = fast
+        return _store_mean(mean, rows, mu, step, h, load, qs, cz, slope, m, s_load, ks)
     step = np.zeros_like(mu)
     for _ in range(MEAN_MAX_ITER):
         mu = mu - step
@@ -559,11 +582,62 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
         largest = np.abs(step).max()
         if largest <= MEAN_ATOL or (not final and largest <= MEAN_STEP_LOOSE):
             break
+    return _store_mean(mean, rows, mu, step, h, load, qs, cz, slope, m, s_load, ks)
+
+
+def _store_mean(mean, rows, mu, step, h, load, qs, cz, slope, m, s_load, ks):
+    """Write the mean state of the speeds ``rows`` to ``mean``; :func:`_solve_mean`'s return."""
     mean["guess"][rows] = mu - step
     mean["mu"][rows], mean["h"][rows], mean["load"][rows] = mu, h, load
     mean["aero"][rows], mean["slope"][rows] = qs[:, None] * cz, qs[:, None, None] * slope
     mean["m"][rows], mean["s_load"][rows] = m, s_load
     return ks, m, s_load
+
+
+def _mean_compiled(car: Car, state: tuple, tol: float):
+    """:func:`_solve_mean`'s Newton iteration compiled (numba), or None where it does not apply
+    (no numba, a spring closure other than the Gaussian, an aeromap that is not the seed's
+    polynomial or is held at its range) or hands over to the numpy loop (a tyre whose unclipped
+    mean load goes negative, a non-finite step): ``(mu, step, fs, ks, load, m, h, cz, slope)``
+    of the same iteration, the same arithmetic to rounding (tested)."""
+    from aeroride.core import equivalent as eqm
+
+    newton = eqm.compiled_mean_newton()
+    if newton is None or _aero_order(car) != 3 or _aero_bounds(car) is not None:
+        return None
+    springs = (car.front.springs, car.rear.springs)
+    stops = any(e.bump_stop is not None for axle in springs for e in axle)
+    if (eqm.SPRING_CLOSURE != "gaussian" and stops) or not all(springs):
+        return None
+    a = car.aero
+    maps = cast(Any, (a.downforce, a.balance if a.balance is not None else a.pitch_moment))
+    refs = np.array([a.ride_height_reference_front, a.ride_height_reference_rear])
+    nodes, weights = eqm._hermite_2d(3)  # polynomials (_aero_order 3): as_array() exists
+    aero = (maps[0].as_array(), maps[1].as_array(), a.balance is not None, refs, nodes, weights)
+    args = tuple(np.ascontiguousarray(x) for x in state)
+    n = args[0].shape[0]
+    out = (*(np.empty((n, 2)) for _ in range(8)), np.empty((n, 2, 2)))
+    if not newton(args, _spring_curves(springs), aero, tol, MEAN_MAX_ITER, out):
+        return None
+    return out
+
+
+@lru_cache(maxsize=32)
+def _spring_curves(springs: tuple) -> tuple:
+    """The axles' spring + bump-stop curves (mid curves of loops) flattened for the compiled
+    mean-state Newton: breaks, coefficients, their offsets per curve and the curve's axle."""
+    from aeroride.core.equivalent import _element_curve
+
+    curves = [(i, _element_curve(e, True)) for i, axle in enumerate(springs) for e in axle]
+    b_off = np.cumsum([0] + [c.breaks.__len__() for _, c in curves])
+    p_off = np.cumsum([0] + [len(c.breaks) + 1 for _, c in curves])
+    return (
+        np.concatenate([np.asarray(c.breaks, dtype=float) for _, c in curves]),
+        np.ascontiguousarray(np.concatenate([c.coefficients for _, c in curves])),
+        b_off.astype(np.int64),
+        p_off.astype(np.int64),
+        np.array([i for i, _ in curves], dtype=np.int64),
+    )
 
 
 def _aero_order(car: Car) -> int:
@@ -618,12 +692,14 @@ def _element_rates(sw: SweepResult, rows: np.ndarray, sig: np.ndarray, mean: dic
     ks, m, s_load = _solve_mean(sw, rows, sig, mean, spring_mean, damper_mean, final=means)
     mu = mean["mu"][rows]
     kt, ct = _tyre_constants(car)
-    contact = _tyre_gain(m, s_load)
-    out = {"k": ks, "c": np.stack([x.rate for x in d], axis=1), "h": np.empty((rows.size, 2))}
+    contact, liftoff = _tyre_rates(m, s_load)
+    out = {"k": ks, "c": np.stack([x.rate for x in d], axis=1), "h": np.zeros((rows.size, 2))}
     for i, axle in enumerate(axles):
+        if all(e.hysteresis is None for e in axle.springs):
+            continue  # no loops: no loop damping
         h = axle_hysteresis_damping(axle, mu[:, i], sig[:, i], sig[:, 2 + i])
         out["h"][:, i] = np.where(np.isfinite(h), h, 0.0)
-    out.update(kt=kt * contact, ct=ct * contact, m=m, p=1.0 - ndtr(_ratio(m, s_load)))
+    out.update(kt=kt * contact, ct=ct * contact, m=m, p=liftoff)
     if means:
         out["cmean"] = damper_mean
         out["kmean"] = spring_mean(mu, sig[:, 0:2])[0] - spring_mean(mu, 0.0 * mu)[0]
@@ -710,22 +786,17 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
     without evaluating the aeromap at the ride heights, which the equivalent model replaces
     anyway; equal to :func:`equivalent_model` to rounding (tested).
     """
-    from aeroride.core.linear import _SEL_U, _first_order, _motion_outputs, _wheelbase_delay
-    from aeroride.core.model import mass_matrix
+    from aeroride.core.linear import _SEL_U, _motion_outputs, _wheelbase_delay
 
     car = sw.car
     n = rows.size
-    t, p = _kinematics(car.a, car.b)
-    lq = car.induced_lever
-    w = np.array([[-car.a, car.a * lq, 0.0, 0.0], [car.b, -car.b * lq, 0.0, 0.0]])
+    t, p, pt, w, tt, uu, m0, minv = _assembly_constants(car)
     speed = sw.speed[rows]
     g = mean["slope"][rows]
     g_damp = g / np.where(speed > 0, speed, 1.0)[:, None, None] * (speed > 0)[:, None, None]
-    tt = (t[:, :, None] * t[:, None, :]).reshape(2, 16)
-    uu = (_SEL_U[:, :, None] * _SEL_U[:, None, :]).reshape(2, 16)
     kt, ct = rates["kt"][rows], rates["ct"][rows]
-    k_aero = np.einsum("ia,nij,jb->nab", p, g, p)
-    c_aero = np.einsum("ia,nij,jb->nab", p, g_damp, w)
+    k_aero = pt @ g @ p  # P' G P
+    c_aero = pt @ g_damp @ w
     kk = (rates["k"][rows] @ tt + kt @ uu).reshape(n, 4, 4) + k_aero
     cw = rates["c"][rows] + rates["h"][rows]
     cc = (cw @ tt + ct @ uu).reshape(n, 4, 4) + c_aero
@@ -733,8 +804,12 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
     if car.aero.datum == "road":
         b0 = b0 + aero_road_input(k_aero, car.a, car.b)
     b1 = _SEL_U.T[None] * ct[:, None, :]
-    mm = np.broadcast_to(mass_matrix(car), (n, 4, 4))
-    a_mat, b_mat, cs, ds, e, minv_b1 = _first_order(mm, cc, kk, b0, b1, kt, ct)
+    mm = np.broadcast_to(m0, (n, 4, 4))
+    a_mat, b_mat, minv_b1 = _first_order_states(minv, cc, kk, b0, b1)
+    cq, cdq = -kt[:, :, None] * _SEL_U, -ct[:, :, None] * _SEL_U
+    cs = np.concatenate([cq, cdq], axis=2)
+    ds = kt[:, :, None] * np.eye(2) + cdq @ minv_b1
+    e = ct[:, :, None] * np.eye(2)
     cm, dm, em = _motion_outputs(t, minv_b1)
     shifted = dataclasses.replace(
         sw,
@@ -765,6 +840,49 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
         Em=em,
         aero_on_road=np.full(n, car.aero.datum == "road"),
     )
+
+
+def _assembly_constants(car: Car) -> tuple:
+    """The car's constant maps for :func:`_assembled_model`: T, P, P', the induced-angle map,
+    the rate outer products of T and of the unsprung selection, the mass matrix and its
+    inverse (shared, read-only)."""
+    return _constants_of(
+        car.a,
+        car.b,
+        car.induced_lever,
+        car.sprung_mass,
+        car.pitch_inertia,
+        car.front.unsprung_mass,
+        car.rear.unsprung_mass,
+    )
+
+
+@lru_cache(maxsize=16)
+def _constants_of(a, b, lq, m, inertia, m_front, m_rear) -> tuple:
+    from aeroride.core.linear import _SEL_U
+
+    t, p = _kinematics(a, b)
+    w = np.array([[-a, a * lq, 0.0, 0.0], [b, -b * lq, 0.0, 0.0]])
+    tt = (t[:, :, None] * t[:, None, :]).reshape(2, 16)
+    uu = (_SEL_U[:, :, None] * _SEL_U[:, None, :]).reshape(2, 16)
+    mm = np.diag([m, inertia, m_front, m_rear])
+    out = (t, p, np.ascontiguousarray(p.T), w, tt, uu, mm, np.linalg.inv(mm))
+    for x in out:
+        x.flags.writeable = False
+    return out
+
+
+def _first_order_states(minv, cc, kk, b0, b1):
+    """The state matrices of :func:`aeroride.core.linear._first_order` with one mass matrix
+    (inverse ``minv`` (4, 4)): ``A`` (n, 8, 8), ``B`` (n, 8, 2) and ``M^-1 B1``."""
+    n = cc.shape[0]
+    minv_b1 = minv @ b1
+    a_mat = np.zeros((n, 8, 8))
+    a_mat[:, :4, 4:] = np.eye(4)
+    a_mat[:, 4:, :4] = -minv @ kk
+    a_mat[:, 4:, 4:] = -minv @ cc
+    b_mat = np.concatenate([minv_b1, minv @ (b0 - cc @ minv_b1)], axis=1)
+    return a_mat, b_mat, minv_b1
 
 
 def _with_aero_slope(lin: LinearModel, g: np.ndarray) -> LinearModel:
@@ -947,7 +1065,19 @@ class _MotionGrid:
         for f, w in ((freq, simpson_weights(freq)), ride_height_grid(freq)):
             scale, shape = road_factors(road, f, speed)
             self.grids.append((f, w, scale, shape))
+        # the motion rows' weights: Simpson's, and times w^2 for the rates; the ride heights'
+        (f, w, *_), (_, w_rh, *_) = self.grids
+        self._weights = (np.stack([w, w * (2 * np.pi * f) ** 2]), w_rh[None])
         self._spectra: list | None = None
+        self._delays: list | None = None  # per grid (2, speeds, f), on the compiled route
+
+    def delays(self) -> list:
+        """The wheelbase delays of the grids' speeds, computed once (:func:`delay_rows`)."""
+        from aeroride.core._kernel import delay_rows
+
+        if self._delays is None:
+            self._delays = [delay_rows(f, self.tau) for f, *_ in self.grids]
+        return self._delays
 
     def _numpy(self, lin, index) -> np.ndarray:
         if self._spectra is None:
@@ -964,26 +1094,24 @@ class _MotionGrid:
     def rms(self, lin, index) -> np.ndarray:
         (cm, dm, _), (cm_rh, dm_rh, _) = _motion_rows(lin), _ride_height_rows(lin)
         specs = []
-        for (f, w, scale, shape), wide, pairs in zip(
-            self.grids, (True, False), (2, 2), strict=True
-        ):
-            weights = np.stack([w, w * (2 * np.pi * f) ** 2]) if wide else w[None]
+        for (f, _, scale, shape), weights in zip(self.grids, self._weights, strict=True):
             shp = shape if shape.shape[0] == 1 else shape[index]
-            specs += [(f, weights, scale[index], shp)] * pairs
+            specs.append((f, weights, scale[index], shp))
+        delays = (self.delays(), index)
         got = _kernel_sums(
-            lin, np.concatenate([cm, cm_rh], axis=1), np.concatenate([dm, dm_rh], axis=1), specs
+            lin,
+            np.concatenate([cm, cm_rh], axis=1),
+            np.concatenate([dm, dm_rh], axis=1),
+            specs,
+            delays,
         )
         if got is None:
             var = self._numpy(lin, index)
             var[lin.eig[0].real.max(axis=1) >= 0.0] = np.nan
             return np.sqrt(np.maximum(var, 0.0))
-        sums, rest = got
+        (motion, heights), rest = got
         var = np.concatenate(
-            [
-                np.concatenate([x.reshape(index.size, -1) for x in sums[:2]], axis=1),
-                np.concatenate([x.reshape(index.size, -1) for x in sums[2:]], axis=1)[:, :3],
-            ],
-            axis=1,
+            [motion.reshape(index.size, -1), heights.reshape(index.size, -1)[:, :3]], axis=1
         )
         if rest.any():
             var[rest] = self._numpy(lin.rows(np.flatnonzero(rest)), index[rest])
@@ -998,45 +1126,55 @@ def _motion_rows(lin: LinearModel):
     return lin.Cm[:, sel], lin.Dm[:, sel], [0, 1, 2, 3, 4, 5, 6, 7]
 
 
-def _kernel_sums(lin: LinearModel, cm, dm, specs):
+def _kernel_sums(lin: LinearModel, cm, dm, specs, delays=None):
     """Weighted sums of the PSDs of output rows ``cm x + dm u``, in pairs, by the fused kernel.
 
-    ``specs[k] = (freq, weights (n_weights, f), scale, shape)`` is the grid of pair k (rows
-    ``2k, 2k + 1``). Returns ``(sums, rest)``, ``sums[k]`` of shape (n, n_weights, 2), or None
-    (no numba, or per-axle contact filters, as
+    ``specs[g] = (freq, weights (n_weights, f), scale, shape)`` is the grid of the rows
+    ``4g .. 4g + 3`` (two pairs of rows). Returns ``(sums, rest)``, ``sums[g]`` of shape
+    (n, 2 pairs, n_weights, 2), or None (no numba, or per-axle contact filters, as
     :func:`aeroride.core.response.motion_kernel_sums`); ``rest`` (n,) marks the speeds the
-    kernel does not take (their sums are NaN).
+    kernel does not take (their sums are NaN). One compiled call per grid
+    (:func:`aeroride.core._kernel.row_pair_sums`); ``delays`` = (per grid the delays of
+    :func:`aeroride.core._kernel.delay_rows`, the rows of ``lin`` in them), if computed.
     """
-    from aeroride.core._kernel import PairForm, backend_in_use, fused_sums, pair_form
-    from aeroride.core.response import contact_gains, well_conditioned
+    from aeroride.core._kernel import _compiled_pairs, backend_in_use, row_pair_sums
+    from aeroride.core.response import contact_gains
 
     if backend_in_use() != "numba" or contact_gains(lin, specs[0][0][:1]) is not None:
         return None
-    lam, vec = lin.eig
-    n = lam.shape[0]
-    ok = well_conditioned(vec)
-    rows = np.flatnonzero(ok)
-    vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8 modes, 2)
-    res = (cm[ok] @ vec[ok]).transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]
-    pf = pair_form(lam[ok], res.reshape(-1, 8, 2 * cm.shape[1]))  # every pair of rows at once
-    good = pf.ok
-    sel = rows[good]
+    n = lin.A.shape[0]
+    got = _compiled_pairs(lin, np.ascontiguousarray(cm))
+    sel, pf = got if got is not None else _numpy_pairs(lin, cm)
+    dm = dm[sel]
     out = []
-    for k, (freq, weights, scale, shape) in enumerate(specs):
-        cut = slice(4 * k, 4 * k + 4)
-        pairs = PairForm(
-            pf.p[good], pf.q[good], pf.a[good][..., cut], pf.b[good][..., cut], good[good]
-        )
-        d = dm[ok][good][:, 2 * k : 2 * k + 2]
+    for g, (freq, weights, scale, shape) in enumerate(specs):
+        cut = slice(8 * g, 8 * g + 8)
+        pairs = PairForm(pf.p, pf.q, pf.a[..., cut], pf.b[..., cut], pf.ok)
         shp = shape if shape.shape[0] == 1 else shape[sel]
-        sums = np.full((n, weights.shape[0], 2), np.nan)
-        sums[sel] = fused_sums(
-            freq, pairs, d, np.zeros_like(d), lin.tau[sel], scale[sel], shp, weights
+        sums = np.full((n, 2, weights.shape[0], 2), np.nan)
+        pre = {} if delays is None else {"delays": delays[0][g], "delay_at": delays[1][sel]}
+        sums[sel] = row_pair_sums(
+            freq, pairs, dm[:, 4 * g : 4 * g + 4], lin.tau[sel], scale[sel], shp, weights, **pre
         )
         out.append(sums)
     done = np.zeros(n, dtype=bool)
     done[sel] = True
     return out, ~done
+
+
+def _numpy_pairs(lin: LinearModel, cm):
+    """The speeds the kernel takes and the pole pairs of the output rows ``cm`` in numpy (the
+    route where the compiled pass does not apply: a batch with a singular eigenvector matrix)."""
+    from aeroride.core._kernel import pair_form
+    from aeroride.core.response import well_conditioned
+
+    lam, vec = lin.eig
+    ok = well_conditioned(vec)
+    vb = np.linalg.solve(vec[ok], lin.B[ok].astype(complex))  # (m, 8 modes, 2)
+    res = (cm[ok] @ vec[ok]).transpose(0, 2, 1)[:, :, :, None] * vb[:, :, None, :]
+    pf = pair_form(lam[ok], res.reshape(-1, lam.shape[1], 2 * cm.shape[1]))
+    g = pf.ok
+    return np.flatnonzero(ok)[g], PairForm(pf.p[g], pf.q[g], pf.a[g], pf.b[g], pf.ok[g])
 
 
 def _equivalent_result(sw, rates, mean, stats, rows, fp) -> EquivalentResult:
