@@ -289,6 +289,30 @@ def ride_height_variance(lin: LinearModel, road: RoadPSD, freq, contact_length=(
     return _variance_sums(lin, road, f, simpson_weights(f)[None, :], contact_length)[..., 0]
 
 
+def grid_weights(freq: np.ndarray) -> np.ndarray:
+    """Simpson weights on ``freq`` (f,), and where the grid allows (4k + 1 points) a second row
+    on every other point, the check of the grid: (1 or 2, f)."""
+    weights = [simpson_weights(freq)]
+    if freq.size >= 5 and (freq.size - 1) % 4 == 0:
+        w2 = np.zeros(freq.size)
+        w2[::2] = simpson_weights(freq[::2])
+        weights.append(w2)
+    return np.stack(weights)
+
+
+def rms_and_grid_change(sums: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, float]:
+    """The RMS [m] (n, k) from the variance sums (n, k, 1 or 2) of :func:`grid_weights`' rows
+    (NaN where not ``valid``), and the largest relative change of the valid RMS from every other
+    grid point to all (0 without the second row)."""
+    rms = np.where(valid[:, None], np.sqrt(np.maximum(sums[..., 0], 0.0)), np.nan)
+    if sums.shape[-1] < 2:
+        return rms, 0.0
+    r2 = np.sqrt(np.maximum(sums[..., 1], 0.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rel = np.where(rms > 0, np.abs(rms - r2) / np.where(rms > 0, rms, 1.0), 0.0)
+    return rms, float(np.max(np.where(valid[:, None], rel, 0.0), initial=0.0))
+
+
 def ride_height_statistics(result) -> RideHeightStats:
     """Dynamic ride height RMS and P(ground contact) per speed and axle of an analysis.
 
@@ -322,22 +346,9 @@ def ride_height_statistics(result) -> RideHeightStats:
     sw = lin.sweep
     road, lengths = _tyre_filter(lin, resp.road)
     freq = resp.freq
-    weights = [simpson_weights(freq)]
-    coarse = freq.size >= 5 and (freq.size - 1) % 4 == 0
-    if coarse:
-        w2 = np.zeros(freq.size)
-        w2[::2] = simpson_weights(freq[::2])
-        weights.append(w2)
-    sums = _variance_sums(lin, road, freq, np.stack(weights), lengths)
     valid = np.asarray(resp.valid, dtype=bool)
-    var = np.maximum(sums[..., 0], 0.0)
-    rms = np.where(valid[:, None], np.sqrt(var), np.nan)
-    change = 0.0
-    if coarse:
-        r2 = np.sqrt(np.maximum(sums[..., 1], 0.0))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            rel = np.where(rms > 0, np.abs(rms - r2) / np.where(rms > 0, rms, 1.0), 0.0)
-        change = float(np.max(np.where(valid[:, None], rel, 0.0), initial=0.0))
+    sums = _variance_sums(lin, road, freq, grid_weights(freq), lengths)
+    rms, change = rms_and_grid_change(sums, valid)
     clearance = float(sw.car.ground_clearance)
     return RideHeightStats(
         speed=lin.speed,

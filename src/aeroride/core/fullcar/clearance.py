@@ -29,7 +29,13 @@ import dataclasses
 import numpy as np
 
 from aeroride.core import checks
-from aeroride.core.clearance import RideHeightStats, contact_probability, ground_contact_warnings
+from aeroride.core.clearance import (
+    RideHeightStats,
+    contact_probability,
+    grid_weights,
+    ground_contact_warnings,
+    rms_and_grid_change,
+)
 from aeroride.core.fullcar.car import CORNERS
 from aeroride.core.fullcar.linear import FullLinearModel
 from aeroride.core.fullcar.response import (
@@ -182,21 +188,9 @@ def full_ride_height_statistics(result) -> FullRideHeightStats:
         )
     lin, sw = resp.linear, resp.linear.sweep
     freq = _converged_grid(resp)
-    weights = [simpson_weights(freq)]
-    coarse = freq.size >= 5 and (freq.size - 1) % 4 == 0
-    if coarse:
-        w2 = np.zeros(freq.size)
-        w2[::2] = simpson_weights(freq[::2])
-        weights.append(w2)
-    sums = _sums(lin, resp.road, resp.coherence, freq, np.stack(weights))
     valid = np.asarray(resp.valid, dtype=bool)
-    rms = np.where(valid[:, None], np.sqrt(np.maximum(sums[:, 0], 0.0)), np.nan)
-    change = 0.0
-    if coarse:
-        r2 = np.sqrt(np.maximum(sums[:, 1], 0.0))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            rel = np.where(rms > 0, np.abs(rms - r2) / np.where(rms > 0, rms, 1.0), 0.0)
-        change = float(np.max(np.where(valid[:, None], rel, 0.0), initial=0.0))
+    sums = _sums(lin, resp.road, resp.coherence, freq, grid_weights(freq))
+    rms, change = rms_and_grid_change(np.moveaxis(sums, 1, -1), valid)
     clearance = float(sw.full_car.car.ground_clearance)
     return FullRideHeightStats(
         speed=lin.speed,
