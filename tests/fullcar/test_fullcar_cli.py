@@ -240,3 +240,23 @@ def test_full_report_page_states_its_road_coherency_and_warnings_first():
     assert 'id="inputs"' in html and "anti_roll_bar" in html  # the car file as parsed
     same = analyze_full(full, aeroride.seed_circuits()[:1], speeds=[0, 30, 60, 90], coherence=1.0)
     assert "1 at every wavelength (identical tracks)" in render_html(same, {})
+
+
+def test_analyze_full_prints_the_ride_heights_and_takes_clearance(tmp_path, capsys):
+    # the per-corner table shows what the JSON holds; a higher clearance (2 mm) raises every
+    # P(ground contact) of a Gaussian ride height, and is the one the table and warnings name
+    def run(*extra):
+        out = tmp_path / f"a{len(extra)}.json"
+        argv = ["analyze-full", "--circuit", "1", "--speeds", "0:240:40", "--json", str(out)]
+        assert main([*argv, *extra]) == 0
+        return capsys.readouterr().out, json.loads(out.read_text())
+
+    text, doc = run()
+    assert "Per speed: ride height above the road" in text and "at 0.0 mm clearance" in text
+    p = np.array(doc["ground_contact_probability"])  # (speeds, 4 corners)
+    row = [line for line in text.splitlines() if line.strip().startswith("200 ")][-1]  # its table
+    assert row.split()[-4:] == [f"{100 * x:.1f}" for x in p[5]]
+    high, doc2 = run("--clearance", "2 mm")
+    assert "at 2.0 mm clearance" in high and "reaches the 2.0 mm ground clearance" in high
+    moved = np.array(doc2["ground_contact_probability"])
+    assert np.all(moved[1:] > p[1:])

@@ -12,7 +12,13 @@ import dataclasses
 import numpy as np
 
 from aeroride.cli import _common as c
-from aeroride.cli._options import add_linearisation_argument, linearisation_from_args, output_path
+from aeroride.cli._options import (
+    add_clearance_argument,
+    add_linearisation_argument,
+    clearance_from_args,
+    linearisation_from_args,
+    output_path,
+)
 from aeroride.core.fullcar import analyze_full
 from aeroride.io.export import full_car_dict, plain, write_json
 from aeroride.io.fullcar import load_full_car
@@ -42,6 +48,7 @@ def add_parser(subparsers) -> None:
         help='left/right coherency of the road: "isotropic" (default, Kamash and Robson) or '
         "a number in [-1, 1] (1: identical tracks, 0: independent, -1: mirrored)",
     )
+    add_clearance_argument(p)
     p.add_argument("--json", metavar="PATH", type=output_path, help="write the results as JSON")
     p.set_defaults(func=run)
 
@@ -126,13 +133,41 @@ def speed_table(con, res):
     return t
 
 
+def ride_height_table(con, res):
+    """Per speed and corner: the dynamic ride height's mean +- RMS [mm] and P(ground contact)."""
+    rh = res.ride_height
+    t = c.table(
+        con,
+        "speed\nkm/h",
+        *(f"{s} ride height\nmm" for s in _SHORT),
+        *(f"P(ground) {s}\n%" for s in _SHORT),
+        title=f"Per speed: ride height above the road, mean +- RMS, and P(ground contact) at "
+        f"{rh.ground_clearance * 1e3:.1f} mm clearance",
+        labels=False,
+    )
+    for i, v in enumerate(rh.speed_kph):
+        cells = [
+            c.fmt(m * 1e3, ".1f") + ("" if not np.isfinite(r) else f" +- {r * 1e3:.1f}")
+            for m, r in zip(rh.mean[i], rh.rms[i], strict=True)
+        ]
+        t.add_row(
+            c.fmt(v, ".0f"),
+            *cells,
+            *(c.fmt(100 * p, ".1f") for p in rh.ground_contact_probability[i]),
+        )
+    return t
+
+
 def result_dict(res) -> dict:
     """The results as plain JSON values (:func:`aeroride.io.export.full_car_dict`)."""
     return full_car_dict(res)
 
 
 def run(args) -> int:
+    gap = clearance_from_args(args)  # a bad --clearance fails before anything is done
     full = load_full_car(args.car)
+    if gap is not None:
+        full = dataclasses.replace(full, car=dataclasses.replace(full.car, ground_clearance=gap))
     circuits = c.circuits_from_args(args)
     road, road_text = c.road_from_args(args)
     band = c.band_from_args(args)
@@ -155,6 +190,8 @@ def run(args) -> int:
         c.print_table(con, rhpi_t_table(con, res))
     con.print()
     c.print_table(con, speed_table(con, res))
+    con.print()
+    c.print_table(con, ride_height_table(con, res))
     c.print_warnings(con, res.warnings)
     if args.json:
         path = c.write_output("JSON", args.json, write_json, result_dict(res))
