@@ -36,19 +36,4 @@ def __getattr__(name: str):
     raise AttributeError(f"module 'aeroride.report' has no attribute {name!r}")
 
 
-__all__ = [
-    "CAPTIONS",
-    "CIRCUIT_FIGURES",
-    "COMMAND",
-    "REPORT_FILES",
-    "ReportError",
-    "check_target",
-    "figure_files",
-    "figure_names",
-    "output_dir",
-    "plots",
-    "render_figures",
-    "render_html",
-    "toml_text",
-    "write_report",
-]
+__all__ = sorted((*_ANALYSIS_NAMES, "plots"))
