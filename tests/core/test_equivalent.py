@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 from scipy.special import ndtr
 
 from aeroride.core.car import BumpStop, SpringElement
@@ -260,6 +260,13 @@ def test_fixed_point_duffing_white_noise():
     assert res.converged.all()
     assert_allclose(res.value[:, 0] ** 2, duffing_variance(k1, k3, c, s0), rtol=1e-8)
     assert seen[-1].size < s0.size  # converged speeds are not evaluated again
+    # accept="input": a converged speed keeps the x it was last evaluated at, and its image g(x)
+    kept = fixed_point(linear_rms, init, rtol=1e-10, accept="input")
+    assert kept.converged.all()
+    assert_allclose(kept.value[:, 0] ** 2, duffing_variance(k1, k3, c, s0), rtol=1e-8)
+    assert_array_equal(kept.image, linear_rms(kept.value, np.arange(s0.size)))
+    with pytest.raises(InputError, match="accept"):
+        fixed_point(linear_rms, init, accept="output")
 
 
 def test_fixed_point_flags_non_convergence():

@@ -133,6 +133,11 @@ def test_equivalent_mode_on_the_example_car(frozen_car):
     # the fixed point: the equivalent model's own RMS travels are the ones its rates came from
     assert_allclose(e.response.travel_rms[moving], eq.travel_rms[moving], rtol=3e-3)
     assert any("equivalent model" in w for w in e.warnings)
+    # the final model takes the eigen-decompositions of the fixed point's last models: they
+    # must be its own (LAPACK on its state matrices again)
+    lam, vec = np.linalg.eig(e.linear.A)
+    assert_allclose(e.linear.eig[0], lam, rtol=1e-12, atol=0.0)
+    assert_allclose(e.linear.eig[1], vec, rtol=1e-12, atol=1e-15)
 
 
 def test_linearisation_argument_checked(frozen_car):

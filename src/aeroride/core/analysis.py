@@ -75,7 +75,6 @@ LINEARISATIONS = ("tangent", "equivalent")
 EQUIVALENT_RTOL = DEFAULT_RTOL
 EQUIVALENT_MAX_ITER = 60  # map evaluations per speed before it is declared not converged
 MEAN_ATOL = 1e-6  # [m] Newton step on the mean wheel travels at which the mean is solved
-MEAN_STEP_LOOSE = 1e-4  # [m] the same inside the fixed point (the next evaluation goes on)
 MEAN_MAX_ITER = 20  # Newton steps of the final mean solve (from the fixed point's: 1 or 2)
 
 
@@ -394,9 +393,10 @@ def linearised_response(
     resp = response(lin, road, band=band, rtol=rtol)
     if linearisation == "tangent":
         return lin, resp, None
-    eq = equivalent_linearisation(resp)
+    eq, eigs = _equivalent_state(resp, EQUIVALENT_RTOL, EQUIVALENT_MAX_ITER)
     # equivalent_model's matrices assembled directly (equal to rounding, tested)
     lin_eq = _assembled_model(sw, _rates_of(eq), _mean_of(eq), np.arange(sw.speed.size))
+    eigs.seed(lin_eq)  # the fixed point's last model at each speed is the final one
     resp_eq = response(lin_eq, road, band=band, rtol=rtol)
     if AERO_QUADRATIC:
         extra = np.zeros_like(eq.unclipped_load_rms)
@@ -530,7 +530,7 @@ def _ride_height_cov(sig: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([vf, c], axis=-1), np.stack([c, vr], axis=-1)], axis=1)
 
 
-def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean, final: bool):
+def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean):
     """Newton's method for the mean wheel travels of the speeds ``rows`` (m, 2) [m], in place.
 
     The mean equations are, per axle i, ``E[dF_spring_i(S_i)] + E[F_damper_i] =
@@ -538,11 +538,11 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
     ``h0 - mu - (m - P0)/k_t`` (``m`` the unclipped tyre load whose clipped mean is the mean
     contact load ``P0 + E[dF_spring] + E[F_damper]``, :func:`tyre_unclipped_load`) and
     ``H ~ N(h_mean, cov)``. From the last solution (``mean["guess"]``), until a step is below
-    ``MEAN_ATOL``, or (inside the fixed point, not ``final``) below ``MEAN_STEP_LOOSE``: then the
-    step is kept as the next start and the next evaluation goes on from there. The mean state
-    of the last travel evaluated is written to ``mean``; returns its spring rates (m, 2), the
-    unclipped tyre load and its spread. The same iteration runs compiled where numba is in use
-    and the model is the default one (:func:`_mean_compiled`), else in numpy below.
+    ``MEAN_ATOL`` (in every evaluation of the fixed point: its last model is the final one).
+    The mean state of the last travel evaluated is written to ``mean``; returns its spring
+    rates (m, 2), the unclipped tyre load and its spread. The same iteration runs compiled
+    where numba is in use and the model is the default one (:func:`_mean_compiled`), else in
+    numpy below.
     """
     car = sw.car
     kt, ct = _tyre_constants(car)
@@ -559,7 +559,7 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
     m_start = mean["m"][rows]
     qs_state = (sw.contact_load[rows], sw.ride_height[rows], level == 0)
     state = (mu, m_start.copy(), st, s_load, p0, *qs_state, damper_mean, qs, kt, h0, cov)
-    fast = _mean_compiled(car, state, MEAN_ATOL if final else MEAN_STEP_LOOSE)
+    fast = _mean_compiled(car, state, MEAN_ATOL)
     if fast is not None:
         mu, step, fs, ks, load, m, h, cz, slope = fast
         return _store_mean(mean, rows, mu, step, h, load, qs, cz, slope, m, s_load, ks)
@@ -580,7 +580,7 @@ def _solve_mean(sw: SweepResult, rows, sig, mean: dict, spring_mean, damper_mean
         jac[:, 1, 1] += ks[:, 1]
         step = np.linalg.solve(jac, res[:, :, None])[:, :, 0]
         largest = np.abs(step).max()
-        if largest <= MEAN_ATOL or (not final and largest <= MEAN_STEP_LOOSE):
+        if largest <= MEAN_ATOL:
             break
     return _store_mean(mean, rows, mu, step, h, load, qs, cz, slope, m, s_load, ks)
 
@@ -676,20 +676,18 @@ def _damper_equivalent(axle, sigma_v: np.ndarray):
     return axle_damper_equivalent(axle, sigma_v)
 
 
-def _element_rates(sw: SweepResult, rows: np.ndarray, sig: np.ndarray, mean: dict, means=False):
+def _element_rates(sw: SweepResult, rows: np.ndarray, sig: np.ndarray, mean: dict) -> dict:
     """Equivalent rates of the speeds ``rows`` from their RMS values ``sig`` (m, 11), about the
-    mean state (:func:`_solve_mean`, updated in ``mean``). With ``means`` (after the fixed
-    point) the mean is solved to ``MEAN_ATOL`` and the mean-force shifts are reported."""
+    mean state (:func:`_solve_mean` to ``MEAN_ATOL``, updated in ``mean``)."""
     car = sw.car
     axles = (car.front, car.rear)
     d = [_damper_equivalent(axle, sig[:, 2 + i]) for i, axle in enumerate(axles)]
     damper_mean = np.stack([x.mean for x in d], axis=1)
 
     def spring_mean(mu, st):
-        g = [axle_equivalent(a, mu[:, i], st[:, i], loop_mid=True) for i, a in enumerate(axles)]
-        return np.stack([x.mean for x in g], axis=1), np.stack([x.rate for x in g], axis=1)
+        return _spring_mean(car, mu, st)
 
-    ks, m, s_load = _solve_mean(sw, rows, sig, mean, spring_mean, damper_mean, final=means)
+    ks, m, s_load = _solve_mean(sw, rows, sig, mean, spring_mean, damper_mean)
     mu = mean["mu"][rows]
     kt, ct = _tyre_constants(car)
     contact, liftoff = _tyre_rates(m, s_load)
@@ -700,10 +698,24 @@ def _element_rates(sw: SweepResult, rows: np.ndarray, sig: np.ndarray, mean: dic
         h = axle_hysteresis_damping(axle, mu[:, i], sig[:, i], sig[:, 2 + i])
         out["h"][:, i] = np.where(np.isfinite(h), h, 0.0)
     out.update(kt=kt * contact, ct=ct * contact, m=m, p=liftoff)
-    if means:
-        out["cmean"] = damper_mean
-        out["kmean"] = spring_mean(mu, sig[:, 0:2])[0] - spring_mean(mu, 0.0 * mu)[0]
     return out
+
+
+def _spring_mean(car: Car, mu: np.ndarray, st) -> tuple[np.ndarray, np.ndarray]:
+    """Mean spring + bump-stop forces and equivalent rates (m, 2) of the axles at the mean
+    travels ``mu`` and RMS travels ``st`` (m, 2) [m] (loops by their mid curve)."""
+    axles = (car.front, car.rear)
+    g = [axle_equivalent(a, mu[:, i], st[:, i], loop_mid=True) for i, a in enumerate(axles)]
+    return np.stack([x.mean for x in g], axis=1), np.stack([x.rate for x in g], axis=1)
+
+
+def _mean_forces(car: Car, sig: np.ndarray, mu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The dampers' mean forces and the springs' mean-force shifts (m, 2) [N] of the speeds
+    whose RMS values are ``sig`` (m, 11), about the mean travels ``mu`` (m, 2) [m]."""
+    axles = (car.front, car.rear)
+    damper = np.stack([_damper_equivalent(a, sig[:, 2 + i]).mean for i, a in enumerate(axles)], 1)
+    spring = _spring_mean(car, mu, sig[:, 0:2])[0] - _spring_mean(car, mu, 0.0 * mu)[0]
+    return damper, spring
 
 
 def _tangent_rates(sw: SweepResult) -> dict:
@@ -942,6 +954,17 @@ def equivalent_linearisation(
     :func:`aeroride.core.response.start_points`); the final equivalent model's contact loads get
     their own converged grid. Speeds at rest, unstable or grounded are left out.
     """
+    return _equivalent_state(resp, rtol, max_iter)[0]
+
+
+def _equivalent_state(resp: ResponseResult, rtol: float, max_iter: int):
+    """:func:`equivalent_linearisation` and the eigen-decompositions of the model last evaluated
+    at each speed (an :class:`_EigenStore`): ``(eq, store)``.
+
+    A converged speed keeps the RMS values its last model was evaluated at (``accept="input"``
+    of :func:`fixed_point`), so that model, with its mean state solved to ``MEAN_ATOL``, is the
+    final equivalent model, and its statistics (the image of that evaluation) are reported.
+    """
     sw, lin_t = resp.linear.sweep, resp.linear
     # every other point of the converged grid: the first grid the physics asks for (four points
     # per delay ripple, two per half-power bandwidth), ample for the element statistics
@@ -954,6 +977,7 @@ def equivalent_linearisation(
     grid = _MotionGrid(freq, road, lin_t.tau[rows], sw.speed[rows])
     tangent = lin_t.rows(rows)  # with the eigen-decomposition the tangent response computed
     start = grid.rms(tangent, np.arange(rows.size))
+    store = _EigenStore(sw.speed.size)
 
     def iterate(at: np.ndarray) -> FixedPointResult:
         """The fixed point of the speeds ``rows[at]`` (positions ``at`` in the grid's rows)."""
@@ -963,10 +987,19 @@ def equivalent_linearisation(
             new = _element_rates(sw, r, sig, mean)
             for key, value in new.items():
                 rates[key][r] = value
-            return grid.rms(_assembled_model(sw, rates, mean, r), at[index])
+            lin = _assembled_model(sw, rates, mean, r)
+            out = grid.rms(lin, at[index])
+            store.keep(lin, r)
+            return out
 
         return fixed_point(
-            evaluate, start[at], relaxation=1.0, rtol=rtol, max_iter=max_iter, memory=3
+            evaluate,
+            start[at],
+            relaxation=1.0,
+            rtol=rtol,
+            max_iter=max_iter,
+            memory=3,
+            accept="input",
         )
 
     fp = iterate(np.arange(rows.size))
@@ -983,15 +1016,50 @@ def equivalent_linearisation(
         fp = FixedPointResult(
             *(
                 _merge(getattr(fp, f), getattr(again, f), failed)
-                for f in ("value", "converged", "iterations", "residual")
+                for f in ("value", "converged", "iterations", "residual", "image")
             )
         )
-    final = _element_rates(sw, rows, fp.value, mean, means=True)
-    for key, value in final.items():
-        rates[key][rows] = value
+    open_rows = ~fp.converged  # their last iterate was not evaluated: their model at it
+    if open_rows.any():
+        final = _element_rates(sw, rows[open_rows], fp.value[open_rows], mean)
+        for key, value in final.items():
+            rates[key][rows[open_rows]] = value
+    rates["cmean"][rows], rates["kmean"][rows] = _mean_forces(sw.car, fp.value, mean["mu"][rows])
     stats = np.zeros((sw.speed.size, _N_STATS))
-    stats[rows] = fp.value
-    return _equivalent_result(sw, rates, mean, stats, rows, fp)
+    stats[rows] = np.where(fp.converged[:, None], fp.image, fp.value)
+    return _equivalent_result(sw, rates, mean, stats, rows, fp), store
+
+
+class _EigenStore:
+    """The state matrices and eigen-decompositions of the models evaluated, per sweep row (the
+    last one kept): :meth:`seed` gives a model whose rows have the same ``A`` those, and
+    computes the others'."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n  # speeds of the sweep
+        self.a: np.ndarray | None = None
+
+    def keep(self, lin: LinearModel, rows: np.ndarray) -> None:
+        """Keep the eigen-decompositions of ``lin``, whose speeds are the sweep rows ``rows``."""
+        lam, vec = lin.eig
+        if self.a is None:
+            n, k = self.n, lin.A.shape[1]
+            self.a = np.full((n, k, k), np.nan)
+            self.lam, self.vec = np.zeros((n, k), complex), np.zeros((n, k, k), complex)
+        self.a[rows], self.lam[rows], self.vec[rows] = lin.A, lam, vec
+
+    def seed(self, lin: LinearModel) -> None:
+        """Give ``lin`` (all the sweep's speeds) its eigen-decomposition, the kept rows reused."""
+        if self.a is None or self.a.shape != lin.A.shape:
+            return
+        same = np.all(lin.A == self.a, axis=(1, 2))
+        if not same.any():
+            return
+        lam, vec = self.lam.copy(), self.vec.copy()
+        other = np.flatnonzero(~same)
+        if other.size:
+            lam[other], vec[other] = np.linalg.eig(lin.A[other])
+        lin.seed_cache("eig", (lam, vec))
 
 
 def _merge(first: np.ndarray, second: np.ndarray, at: np.ndarray) -> np.ndarray:

@@ -958,6 +958,7 @@ class FixedPointResult:
     converged: np.ndarray  # (n_speed,) bool
     iterations: np.ndarray  # (n_speed,) int, map evaluations used per speed
     residual: np.ndarray  # (n_speed,) max over elements of |g(x) - x| / (atol + rtol*|g(x)|)
+    image: np.ndarray | None = None  # (n_speed, n_element) the last g(x) evaluated per speed
 
     def raise_if_not_converged(self, speed, what: str = "equivalent linearisation") -> None:
         """Raise :class:`ConvergenceError` naming the speeds [m/s] that did not converge."""
@@ -982,6 +983,7 @@ def fixed_point(
     atol: float = 1e-12,
     max_iter: int = 100,
     memory: int = 0,
+    accept: str = "image",
 ) -> FixedPointResult:
     """Solve ``x = func(x)`` per speed by under-relaxed (or Anderson-accelerated) iteration.
 
@@ -1008,7 +1010,13 @@ def fixed_point(
         differences (Walker & Ni, SIAM J. Numer. Anal. 49, 2011), residuals scaled by ``|g|``;
         a step that is not finite or not >= 0 (standard deviations), or a speed whose residual
         grew, falls back to the relaxed step and forgets its history.
+    accept : {"image", "input"}
+        What a converged speed keeps as its ``value``: the last image ``g(x)`` (default), or
+        the ``x`` it was evaluated at (then the caller's state of that last evaluation is the
+        solution's own, and ``image`` holds its ``g``).
     """
+    if accept not in ("image", "input"):
+        raise InputError(f"fixed point: accept must be 'image' or 'input', got {accept!r}")
     if not 0.0 < relaxation <= 1.0 or max_iter < 1 or memory < 0:
         raise InputError("fixed point: relaxation must be in (0, 1], max_iter >= 1 and memory >= 0")
     x = np.array(initial, dtype=float, ndmin=2)
@@ -1019,12 +1027,14 @@ def fixed_point(
     r = np.full(n, relaxation)
     history = _AndersonHistory(n, d, memory)
     active = np.arange(n)
+    image = x.copy()
     for _ in range(max_iter):
         if active.size == 0:
             break
         xa = x[active]
         g = np.asarray(func(xa, active), dtype=float).reshape(xa.shape)
         iterations[active] += 1
+        image[active] = g
         finite = np.all(np.isfinite(g), axis=1)
         with np.errstate(invalid="ignore"):
             res = np.max(np.abs(g - xa) / (atol + rtol * np.abs(g)), axis=1)
@@ -1036,11 +1046,11 @@ def fixed_point(
         step = xa + r[active, None] * (g - xa)
         if memory:
             step = history.step(active, xa, g, step, grew | ~finite)
-        step = np.where(done[:, None], g, step)
+        step = np.where(done[:, None], g if accept == "image" else xa, step)
         x[active] = np.where(finite[:, None], step, xa)
         converged[active[done]] = True
         active = active[~done & finite]
-    return FixedPointResult(x, converged, iterations, residual)
+    return FixedPointResult(x, converged, iterations, residual, image)
 
 
 class _AndersonHistory:
