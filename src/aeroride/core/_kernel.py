@@ -776,6 +776,9 @@ def _pair_rows(lam, vec, inv, cs, bb, ok, p, q, a, b):
     return good
 
 
+EIG_INVERSE = "eig_inverse"  # a model's cache key: conditioned_inverse of its eigenvectors
+
+
 def _compiled_pairs(lin, cs=None):
     """``(rows, PairForm)`` of :func:`_pairs_of` by the compiled :func:`_pair_rows`, or None
     (no numba, or the numpy backend chosen).
@@ -791,7 +794,8 @@ def _compiled_pairs(lin, cs=None):
     lam, vec = lin.eig
     if lam.shape[1] % 2:
         return None
-    ok, inv = conditioned_inverse(vec, _COND_LIMIT)
+    # the eigenvector inverses, once per model (the contact-load and the motion rows share them)
+    ok, inv = lin.cached(EIG_INVERSE, lambda: conditioned_inverse(vec, _COND_LIMIT))
     if inv is None:
         return None
     m, half = int(ok.sum()), lam.shape[1] // 2

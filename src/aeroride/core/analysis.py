@@ -976,6 +976,7 @@ def _equivalent_state(resp: ResponseResult, rtol: float, max_iter: int):
         mean["level"][:] = 0
     grid = _MotionGrid(freq, road, lin_t.tau[rows], sw.speed[rows])
     tangent = lin_t.rows(rows)  # with the eigen-decomposition the tangent response computed
+    _seed_inverse(lin_t, tangent, rows)
     start = grid.rms(tangent, np.arange(rows.size))
     store = _EigenStore(sw.speed.size)
 
@@ -1030,6 +1031,25 @@ def _equivalent_state(resp: ResponseResult, rtol: float, max_iter: int):
     return _equivalent_result(sw, rates, mean, stats, rows, fp), store
 
 
+def _cached_inverse(lin: LinearModel):
+    """``(ok, inv)`` of :func:`aeroride.core._kernel.conditioned_inverse` of the eigenvectors
+    of ``lin`` where the kernel computed them already, else ``(None, None)``."""
+    from aeroride.core._kernel import EIG_INVERSE
+
+    if EIG_INVERSE not in lin._cache:
+        return None, None
+    return lin.cached(EIG_INVERSE, lambda: (None, None))
+
+
+def _seed_inverse(lin: LinearModel, part: LinearModel, rows: np.ndarray) -> None:
+    """Give ``part`` (the speeds ``rows`` of ``lin``) the eigenvector inverses ``lin`` has."""
+    from aeroride.core._kernel import EIG_INVERSE
+
+    ok, inv = _cached_inverse(lin)
+    if inv is not None:
+        part.seed_cache(EIG_INVERSE, (ok[rows], inv[rows]))
+
+
 class _EigenStore:
     """The state matrices and eigen-decompositions of the models evaluated, per sweep row (the
     last one kept): :meth:`seed` gives a model whose rows have the same ``A`` those, and
@@ -1046,7 +1066,13 @@ class _EigenStore:
             n, k = self.n, lin.A.shape[1]
             self.a = np.full((n, k, k), np.nan)
             self.lam, self.vec = np.zeros((n, k), complex), np.zeros((n, k, k), complex)
+            self.inv, self.ok = np.zeros((n, k, k), complex), np.zeros(n, dtype=bool)
+            self.has_inv = np.zeros(n, dtype=bool)
         self.a[rows], self.lam[rows], self.vec[rows] = lin.A, lam, vec
+        ok, inv = _cached_inverse(lin)
+        self.has_inv[rows] = inv is not None
+        if inv is not None:
+            self.inv[rows], self.ok[rows] = inv, ok
 
     def seed(self, lin: LinearModel) -> None:
         """Give ``lin`` (all the sweep's speeds) its eigen-decomposition, the kept rows reused."""
@@ -1055,11 +1081,23 @@ class _EigenStore:
         same = np.all(lin.A == self.a, axis=(1, 2))
         if not same.any():
             return
+        from aeroride.core._kernel import EIG_INVERSE, conditioned_inverse
+        from aeroride.core.response import _COND_LIMIT
+
         lam, vec = self.lam.copy(), self.vec.copy()
+        ok, inv = self.ok.copy(), self.inv.copy()
         other = np.flatnonzero(~same)
         if other.size:
             lam[other], vec[other] = np.linalg.eig(lin.A[other])
         lin.seed_cache("eig", (lam, vec))
+        if not self.has_inv[same].all():
+            return
+        if other.size:  # the inverses of the others (None: one is singular, as for all at once)
+            ok[other], inv_other = conditioned_inverse(vec[other], _COND_LIMIT)
+            if inv_other is None:
+                return
+            inv[other] = inv_other
+        lin.seed_cache(EIG_INVERSE, (ok, inv))
 
 
 def _merge(first: np.ndarray, second: np.ndarray, at: np.ndarray) -> np.ndarray:
