@@ -20,6 +20,7 @@ import numpy as np
 from _timing import best_of
 
 import aeroride as ar
+from aeroride.core._kernel import EIG_INVERSE
 from aeroride.core.dampers import DamperBranch, KneeDamper
 from aeroride.core.elements import axle_force
 from aeroride.core.equivalent import (
@@ -64,9 +65,17 @@ def main() -> None:
     tangent = ar.analyze(car).response
     t_fp = best_of(lambda: analysis.equivalent_linearisation(tangent), repeats=10)
     lin_eq = ar.analyze(car, linearisation="equivalent").linear
-    t_resp = best_of(
-        lambda: ar.response(dataclasses.replace(lin_eq), tangent.road), repeats=10
-    )  # a fresh copy: its eigen-decomposition is computed again, as in the analysis
+
+    def final_response():
+        # a fresh copy given the eigen-decomposition and eigenvector inverses of the fixed
+        # point's last models, as in the analysis
+        copy = dataclasses.replace(lin_eq)
+        copy.seed_cache("eig", lin_eq.eig)
+        if EIG_INVERSE in lin_eq._cache:
+            copy.seed_cache(EIG_INVERSE, lin_eq.cached(EIG_INVERSE, lambda: None))
+        return ar.response(copy, tangent.road)
+
+    t_resp = best_of(final_response, repeats=10)
     print(
         f"of which the fixed point {t_fp * 1e3:.1f} ms, the final model's response "
         f"{t_resp * 1e3:.1f} ms"

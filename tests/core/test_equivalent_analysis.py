@@ -25,6 +25,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import aeroride as ar
+from aeroride.core._kernel import EIG_INVERSE
 from aeroride.core.analysis import analyze
 from aeroride.core.car import Aero, Axle, Car, Polynomial2, SpringElement
 from aeroride.core.dampers import DamperBranch, DynoTable, KneeDamper, LinearDamper
@@ -138,6 +139,11 @@ def test_equivalent_mode_on_the_example_car(frozen_car):
     lam, vec = np.linalg.eig(e.linear.A)
     assert_allclose(e.linear.eig[0], lam, rtol=1e-12, atol=0.0)
     assert_allclose(e.linear.eig[1], vec, rtol=1e-12, atol=1e-15)
+    ok, inv = e.linear.cached(
+        EIG_INVERSE, lambda: (np.ones(vec.shape[0], bool), np.linalg.inv(vec))
+    )
+    assert ok.all()
+    assert_allclose(inv @ vec, np.broadcast_to(np.eye(vec.shape[1]), vec.shape), atol=1e-9)
 
 
 def test_linearisation_argument_checked(frozen_car):

@@ -1020,15 +1020,24 @@ def _equivalent_state(resp: ResponseResult, rtol: float, max_iter: int):
                 for f in ("value", "converged", "iterations", "residual", "image")
             )
         )
+    return _fixed_point_result(sw, rows, fp, rates, mean), store
+
+
+def _fixed_point_result(sw, rows, fp: FixedPointResult, rates: dict, mean: dict):
+    """The :class:`EquivalentResult` of the fixed point ``fp`` of the speeds ``rows``: a
+    converged speed's rates and mean state are those of its last evaluation (``rates``,
+    ``mean``), its statistics that evaluation's image; the others' rates are evaluated at their
+    last iterate. The mean forces are added."""
     open_rows = ~fp.converged  # their last iterate was not evaluated: their model at it
     if open_rows.any():
         final = _element_rates(sw, rows[open_rows], fp.value[open_rows], mean)
         for key, value in final.items():
             rates[key][rows[open_rows]] = value
     rates["cmean"][rows], rates["kmean"][rows] = _mean_forces(sw.car, fp.value, mean["mu"][rows])
+    image = fp.value if fp.image is None else fp.image
     stats = np.zeros((sw.speed.size, _N_STATS))
-    stats[rows] = np.where(fp.converged[:, None], fp.image, fp.value)
-    return _equivalent_result(sw, rates, mean, stats, rows, fp), store
+    stats[rows] = np.where(fp.converged[:, None], image, fp.value)
+    return _equivalent_result(sw, rates, mean, stats, rows, fp)
 
 
 def _cached_inverse(lin: LinearModel):
