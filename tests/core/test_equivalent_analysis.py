@@ -25,6 +25,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 import aeroride as ar
+from aeroride.core._kernel import EIG_INVERSE
 from aeroride.core.analysis import analyze
 from aeroride.core.car import Aero, Axle, Car, Polynomial2, SpringElement
 from aeroride.core.dampers import DamperBranch, DynoTable, KneeDamper, LinearDamper
@@ -133,6 +134,16 @@ def test_equivalent_mode_on_the_example_car(frozen_car):
     # the fixed point: the equivalent model's own RMS travels are the ones its rates came from
     assert_allclose(e.response.travel_rms[moving], eq.travel_rms[moving], rtol=3e-3)
     assert any("equivalent model" in w for w in e.warnings)
+    # the final model takes the eigen-decompositions of the fixed point's last models: they
+    # must be its own (LAPACK on its state matrices again)
+    lam, vec = np.linalg.eig(e.linear.A)
+    assert_allclose(e.linear.eig[0], lam, rtol=1e-12, atol=0.0)
+    assert_allclose(e.linear.eig[1], vec, rtol=1e-12, atol=1e-15)
+    ok, inv = e.linear.cached(
+        EIG_INVERSE, lambda: (np.ones(vec.shape[0], bool), np.linalg.inv(vec))
+    )
+    assert ok.all()
+    assert_allclose(inv @ vec, np.broadcast_to(np.eye(vec.shape[1]), vec.shape), atol=1e-9)
 
 
 def test_linearisation_argument_checked(frozen_car):
