@@ -250,7 +250,17 @@ def pytest_xdist_make_scheduler(config, log):
 
 ROOT = Path(__file__).resolve().parents[1]
 _JOBS_DIR = "AERORIDE_TEST_JOBS"  # environment: the folder of this run's background jobs
-_KERNEL_SOURCES = ("core/_kernel.py", "core/fullcar/kernel.py", "core/rig/rhs.py")
+# the modules whose numba kernels the job compiles (their cache files carry the module's name)
+_KERNEL_SOURCES = (
+    "core/_kernel.py",
+    "core/equivalent.py",
+    "core/modes.py",
+    "core/quasistatic.py",
+    "core/fullcar/kernel.py",
+    "core/fullcar/rig_fast.py",
+    "core/rig/fast.py",
+    "core/rig/rhs.py",
+)
 _JOB_TIMEOUT = 900.0  # [s] a background job's result is waited for this long at most
 _started: dict[str, subprocess.Popen] = {}
 _folder: list[Path] = []
@@ -268,8 +278,9 @@ def _mypy_job() -> tuple[int, str]:
 
 
 def _kernels_job() -> tuple[int, str]:
-    """Compile every numba kernel of the package into its cache: the half car's variance sums,
-    the full car's sums and coherence table, and the rig's single and batch runs."""
+    """Compile every numba kernel of the package into its cache: the half car's sweep, modes,
+    variance sums, ride-height and motion statistics and equivalent elements, the full car's
+    sums and coherence table, and the half and full car's rig runs (single and batch)."""
     import warnings
 
     import aeroride as ar
@@ -277,16 +288,22 @@ def _kernels_job() -> tuple[int, str]:
     from aeroride.core import rig as rig_module
     from aeroride.core.fullcar import FullCar
     from aeroride.core.fullcar.analysis import analyze_full
+    from aeroride.core.fullcar.inputs import kerb_tracks
     from aeroride.core.fullcar.kernel import isotropic_w2
+    from aeroride.core.fullcar.rig import rig_runs
 
     warnings.simplefilter("ignore")
     car = ar.load_car()
     speeds = np.array([50.0, 200.0]) / 3.6
     with _kernel.prefer("numba"):
-        ar.analyze(car, (), speeds=speeds)
+        for mode in ("tangent", "equivalent"):
+            res = ar.analyze(car, (), speeds=speeds, linearisation=mode)
+            res.ride_height, res.bump_stop_probability  # noqa: B018 (lazy statistics)
         full = FullCar(car=car, roll_inertia=120.0, track_front=1.5, track_rear=1.5)
-        analyze_full(full, (), speeds=speeds)
+        analyze_full(full, (), speeds=speeds).ride_height  # noqa: B018
         isotropic_w2([0.5], np.array([1.0, 2.0]))
+        kerb = kerb_tracks(full, 20.0, height=0.01, settle=0.05)
+        rig_runs(full, 20.0, [kerb, kerb], compiled=True)
     inp = rig_module.road_input(ar.iso8608("C"), 50.0, car.wheelbase, duration=0.2, warmup=0.1)
     rig_module.simulate(car, 50.0, inp)
     rig_module.simulate_batch(car, [50.0, 45.0], inp, compiled=True, parallel=True)
