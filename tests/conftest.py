@@ -222,7 +222,13 @@ def pytest_collection_modifyitems(config, items):
     cost: dict[str, float] = {}
     for item in items:
         cost[file_of(item)] = max(cost.get(file_of(item), -1.0), _slow_cost(item))
-    items.sort(key=lambda item: -cost[file_of(item)])
+    first = _NUMPY_ROUTE_FIRST if job_started("kernels") else ()
+    items.sort(key=lambda item: (not file_of(item).startswith(first), -cost[file_of(item)]))
+
+
+# On a fresh checkout the workers' first numba compilation waits for the kernels' job (below);
+# the command-line tests run on the numpy route, so they go first and keep the workers busy.
+_NUMPY_ROUTE_FIRST = ("tests/cli/", "tests/io/")
 
 
 def pytest_xdist_make_scheduler(config, log):
