@@ -407,16 +407,24 @@ def _weigh_row(psd, weights, out):
         out[j, 1] = s1
 
 
+def _uniform(omega):
+    """Whether the grid ``omega`` (f,) is evenly spaced (to 1e-9 of its step), so that the
+    wheelbase delay's phasor can be advanced by one rotation per point."""
+    nf = omega.size
+    if nf < 2:
+        return False
+    step = (omega[nf - 1] - omega[0]) / (nf - 1)
+    for k in range(1, nf):
+        if abs((omega[k] - omega[k - 1]) - step) > 1e-9 * abs(step):
+            return False
+    return True
+
+
 def _sums_loops(omega, p, q, a, b, d, e, tau, scale, shape, weights):
     """Compiled kernel: (m, nw, 2) weighted sums of the contact-load PSD per speed."""
     m, npair = p.shape
     nf = omega.size
-    uniform = nf > 1
-    if uniform:
-        step = (omega[nf - 1] - omega[0]) / (nf - 1)
-        for k in range(1, nf):
-            if abs((omega[k] - omega[k - 1]) - step) > 1e-9 * abs(step):
-                uniform = False
+    uniform = _nb_uniform(omega)
     out = np.zeros((m, weights.shape[0], 2))
     acc = np.empty((8, nf))
     er = np.empty(nf)
@@ -450,12 +458,7 @@ def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, delays, delay_
     the feedthrough rate term (``e = 0``)."""
     m, npair = p.shape
     nf = omega.size
-    uniform = nf > 1
-    if uniform:
-        step = (omega[nf - 1] - omega[0]) / (nf - 1)
-        for k in range(1, nf):
-            if abs((omega[k] - omega[k - 1]) - step) > 1e-9 * abs(step):
-                uniform = False
+    uniform = _nb_uniform(omega)
     acc = np.empty((8, nf))
     er_own = np.empty(nf)
     ei_own = np.empty(nf)
@@ -493,6 +496,7 @@ def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, delays, delay_
 # the compiled kernel calls these names; until numba compiles them they are the plain functions
 # (so ``_sums_loops`` also runs, slowly, as Python)
 _nb_delay_row = _delay_row
+_nb_uniform = _uniform
 _nb_accumulate_pair = _accumulate_pair
 _nb_psd_row = _psd_row
 _nb_weigh_row = _weigh_row
@@ -520,6 +524,7 @@ def _numba_kernel():
             jit = numba.njit(cache=True, nogil=True, error_model="numpy")
             g = globals()
             g["_nb_delay_row"] = jit(_delay_row)
+            g["_nb_uniform"] = jit(_uniform)
             g["_nb_accumulate_pair"] = jit(_accumulate_pair)
             g["_nb_psd_row"] = jit(_psd_row)
             for name in ("pair_x", "pair_term", "entry", "coefficients", "delayed_power"):
@@ -659,13 +664,7 @@ def delay_rows(freq, tau) -> np.ndarray:
 
 def _delay_loops(omega, tau, out):
     """:func:`_delay_row` of every speed into ``out`` (2, m, f)."""
-    nf = omega.size
-    uniform = nf > 1
-    if uniform:
-        step = (omega[nf - 1] - omega[0]) / (nf - 1)
-        for k in range(1, nf):
-            if abs((omega[k] - omega[k - 1]) - step) > 1e-9 * abs(step):
-                uniform = False
+    uniform = _nb_uniform(omega)
     for i in range(tau.size):
         _nb_delay_row(omega, tau[i], uniform, out[0, i], out[1, i])
 
