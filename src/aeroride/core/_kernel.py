@@ -407,9 +407,10 @@ def _weigh_row(psd, weights, out):
         out[j, 1] = s1
 
 
-def _uniform(omega):
-    """Whether the grid ``omega`` (f,) is evenly spaced (to 1e-9 of its step), so that the
-    wheelbase delay's phasor can be advanced by one rotation per point."""
+def _evenly_spaced(omega):
+    """:func:`_uniform` in loops, for the compiled kernels: whether the grid ``omega`` (f,) is
+    evenly spaced (to 1e-9 of its step), so that the delay's phasor advances by one rotation
+    per point."""
     nf = omega.size
     if nf < 2:
         return False
@@ -496,7 +497,7 @@ def _rows_loops(omega, p, q, a, b, d, tau, scale, shape, weights, delays, delay_
 # the compiled kernel calls these names; until numba compiles them they are the plain functions
 # (so ``_sums_loops`` also runs, slowly, as Python)
 _nb_delay_row = _delay_row
-_nb_uniform = _uniform
+_nb_uniform = _evenly_spaced
 _nb_accumulate_pair = _accumulate_pair
 _nb_psd_row = _psd_row
 _nb_weigh_row = _weigh_row
@@ -524,7 +525,7 @@ def _numba_kernel():
             jit = numba.njit(cache=True, nogil=True, error_model="numpy")
             g = globals()
             g["_nb_delay_row"] = jit(_delay_row)
-            g["_nb_uniform"] = jit(_uniform)
+            g["_nb_uniform"] = jit(_evenly_spaced)
             g["_nb_accumulate_pair"] = jit(_accumulate_pair)
             g["_nb_psd_row"] = jit(_psd_row)
             for name in ("pair_x", "pair_term", "entry", "coefficients", "delayed_power"):
