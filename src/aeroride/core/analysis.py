@@ -798,7 +798,7 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
     without evaluating the aeromap at the ride heights, which the equivalent model replaces
     anyway; equal to :func:`equivalent_model` to rounding (tested).
     """
-    from aeroride.core.linear import _SEL_U, _motion_outputs, _wheelbase_delay
+    from aeroride.core.linear import _SEL_U, assembled
 
     car = sw.car
     n = rows.size
@@ -822,7 +822,6 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
     cs = np.concatenate([cq, cdq], axis=2)
     ds = kt[:, :, None] * np.eye(2) + cdq @ minv_b1
     e = ct[:, :, None] * np.eye(2)
-    cm, dm, em = _motion_outputs(t, minv_b1)
     shifted = dataclasses.replace(
         sw,
         speed=speed,
@@ -832,26 +831,8 @@ def _assembled_model(sw: SweepResult, rates: dict, mean: dict, rows: np.ndarray)
         axle_downforce=mean["aero"][rows],
         axle_rate=rates["k"][rows],
     )
-    return LinearModel(
-        sweep=shifted,
-        M=np.array(mm),
-        C=cc,
-        K=kk,
-        B0=b0,
-        B1=b1,
-        K_aero=k_aero,
-        C_aero=c_aero,
-        A=a_mat,
-        B=b_mat,
-        Cs=cs,
-        Ds=ds,
-        E=e,
-        tau=_wheelbase_delay(car.wheelbase, speed),
-        Cm=cm,
-        Dm=dm,
-        Em=em,
-        aero_on_road=np.full(n, car.aero.datum == "road"),
-    )
+    first = (a_mat, b_mat, cs, ds, e, minv_b1)
+    return assembled(shifted, np.array(mm), cc, kk, b0, b1, k_aero, c_aero, first, t)
 
 
 def _assembly_constants(car: Car) -> tuple:

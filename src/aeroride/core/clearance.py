@@ -81,6 +81,24 @@ class RideHeightStats:
     linearisation: str = "tangent"  # the model the statistics come from, for messages
     names: tuple[str, ...] = AXLES  # the columns: the axles, or the full car's corners
 
+    @classmethod
+    def about(cls, speed, mean, rms, clearance: float, valid, grid_change: float, result,
+              names: tuple[str, ...] = AXLES) -> RideHeightStats:  # fmt: skip
+        """The statistics of a Gaussian ride height of ``rms`` about ``mean`` [m], its
+        probability of ground contact below ``clearance`` [m] derived here; the model's name
+        from ``result`` (an analysis or response result)."""
+        return cls(
+            speed=speed,
+            mean=mean,
+            rms=rms,
+            ground_clearance=clearance,
+            ground_contact_probability=contact_probability(mean, rms, clearance),
+            valid=valid,
+            grid_change=grid_change,
+            linearisation=getattr(result, "linearisation", "tangent"),
+            names=names,
+        )
+
     @property
     def speed_kph(self) -> np.ndarray:
         """Speeds [km/h] (n,), for display."""
@@ -350,16 +368,7 @@ def ride_height_statistics(result) -> RideHeightStats:
     sums = _variance_sums(lin, road, freq, grid_weights(freq), lengths)
     rms, change = rms_and_grid_change(sums, valid)
     clearance = float(sw.car.ground_clearance)
-    return RideHeightStats(
-        speed=lin.speed,
-        mean=sw.ride_height,
-        rms=rms,
-        ground_clearance=clearance,
-        ground_contact_probability=contact_probability(sw.ride_height, rms, clearance),
-        valid=valid,
-        grid_change=change,
-        linearisation=getattr(result, "linearisation", "tangent"),
-    )
+    return RideHeightStats.about(lin.speed, sw.ride_height, rms, clearance, valid, change, result)
 
 
 def _same_shape_ratio(base: RoadPSD, road: RoadPSD) -> float | None:

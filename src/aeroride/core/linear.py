@@ -297,15 +297,26 @@ def linearise(
         b0 = b0 + aero_road_input(k_aero, car.a, car.b)
     b1 = _SEL_U.T[None] * ct[:, None, :]
 
-    a_mat, b_mat, cs, ds, e, minv_b1 = _first_order(mm, cc, kk, b0, b1, kt, ct)
+    first = _first_order(mm, cc, kk, b0, b1, kt, ct)
+    return assembled(sweep, np.array(mm), cc, kk, np.array(b0), np.array(b1), k_aero, c_aero,
+                     first, t)  # fmt: skip
+
+
+def assembled(sweep, mm, cc, kk, b0, b1, k_aero, c_aero, first, t) -> LinearModel:
+    """The :class:`LinearModel` of second-order matrices (n, 4, 4) / (n, 4, 2) at the speeds of
+    ``sweep``, with their first-order form ``first = (A, B, Cs, Ds, E, M^-1 B1)`` and the
+    motion outputs through ``t`` (the wheel-travel map), as :func:`linearise` builds them (and
+    the equivalent model's direct assembly)."""
+    a_mat, b_mat, cs, ds, e, minv_b1 = first
     cm, dm, em = _motion_outputs(t, minv_b1)
+    car = sweep.car
     return LinearModel(
         sweep=sweep,
-        M=np.array(mm),
+        M=mm,
         C=cc,
         K=kk,
-        B0=np.array(b0),
-        B1=np.array(b1),
+        B0=b0,
+        B1=b1,
         K_aero=k_aero,
         C_aero=c_aero,
         A=a_mat,
@@ -317,7 +328,7 @@ def linearise(
         Cm=cm,
         Dm=dm,
         Em=em,
-        aero_on_road=np.full(n, car.aero.datum == "road"),
+        aero_on_road=np.full(sweep.speed.size, car.aero.datum == "road"),
     )
 
 

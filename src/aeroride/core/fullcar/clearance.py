@@ -31,7 +31,6 @@ import numpy as np
 from aeroride.core import checks
 from aeroride.core.clearance import (
     RideHeightStats,
-    contact_probability,
     grid_weights,
     ground_contact_warnings,
     rms_and_grid_change,
@@ -192,16 +191,8 @@ def full_ride_height_statistics(result) -> FullRideHeightStats:
     sums = _sums(lin, resp.road, resp.coherence, freq, grid_weights(freq))
     rms, change = rms_and_grid_change(np.moveaxis(sums, 1, -1), valid)
     clearance = float(sw.full_car.car.ground_clearance)
-    return FullRideHeightStats(
-        speed=lin.speed,
-        mean=sw.ride_height,
-        rms=rms,
-        ground_clearance=clearance,
-        ground_contact_probability=contact_probability(sw.ride_height, rms, clearance),
-        valid=valid,
-        grid_change=change,
-        linearisation=getattr(result, "linearisation", "tangent"),
-        names=CORNERS,
+    return RideHeightStats.about(
+        lin.speed, sw.ride_height, rms, clearance, valid, change, result, names=CORNERS
     )
 
 
